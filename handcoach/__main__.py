@@ -1,0 +1,3 @@
+from handcoach.cli import main
+
+raise SystemExit(main())
