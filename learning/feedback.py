@@ -65,6 +65,9 @@ class Feedback:
         The sign: decrease/increase the action, or punishment/reward.
     source : str
         Who published it: "keyboard", "gestures", "teacher", "replay", ...
+    dim : int or None, default None
+        For corrections on a multi-dimensional action: the action dimension the advice is
+        about. None means every dimension (the 1-D actions of both handcoach problems).
 
     Raises
     ------
@@ -76,6 +79,7 @@ class Feedback:
     kind: str
     value: int
     source: str = "unknown"
+    dim: int | None = None
 
     def __post_init__(self):
         try:
@@ -100,10 +104,20 @@ class Feedback:
             raise ValueError(
                 f"The 'source' field of Feedback must be a str. Got {self.source!r} instead."
             )
+        if self.dim is not None:
+            dim = self.dim.item() if hasattr(self.dim, "item") else self.dim
+            if isinstance(dim, bool) or not isinstance(dim, int) or dim < 0:
+                raise ValueError(
+                    f"The 'dim' field of Feedback must be None or an int >= 0. Got {self.dim!r} instead."
+                )
+            object.__setattr__(self, "dim", int(dim))
 
     def to_dict(self) -> dict:
-        """The event as a JSON-ready dict (``t``, ``kind``, ``value``, ``source``)."""
-        return {"t": self.t, "kind": self.kind, "value": self.value, "source": self.source}
+        """The event as a JSON-ready dict (``t``, ``kind``, ``value``, ``source``, [``dim``])."""
+        d = {"t": self.t, "kind": self.kind, "value": self.value, "source": self.source}
+        if self.dim is not None:
+            d["dim"] = self.dim
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "Feedback":
@@ -113,7 +127,10 @@ class Feedback:
         missing = [k for k in ("t", "kind", "value") if k not in d]
         if missing:
             raise ValueError(f"A Feedback record lacks the field(s) {missing}. Got {d!r}.")
-        return cls(t=d["t"], kind=d["kind"], value=d["value"], source=d.get("source", "unknown"))
+        return cls(
+            t=d["t"], kind=d["kind"], value=d["value"], source=d.get("source", "unknown"),
+            dim=d.get("dim"),
+        )
 
 
 class FeedbackBus:

@@ -80,6 +80,7 @@ def test_equal_times_keep_publication_order():
         (dict(t=float("nan"), kind="correction", value=1), "'t'"),
         (dict(t=float("inf"), kind="correction", value=1), "'t'"),
         (dict(t="soon", kind="correction", value=1), "'t'"),
+        (dict(t=0.0, kind="correction", value=1, dim=-1), "'dim'"),
     ],
 )
 def test_feedback_rejects_bad_fields_naming_the_field(kwargs, field):
@@ -91,6 +92,8 @@ def test_feedback_round_trips_through_dict_and_accepts_numpy_ints():
     fb = Feedback(np.float64(1.5), "evaluation", np.int64(-1), "replay")
     assert type(fb.value) is int and type(fb.t) is float
     assert Feedback.from_dict(fb.to_dict()) == fb
+    fb2 = Feedback(2.0, "correction", 1, "teacher", dim=np.int64(1))
+    assert fb2.to_dict()["dim"] == 1 and Feedback.from_dict(fb2.to_dict()) == fb2
 
 
 def test_signal_requires_zero_value_exactly_when_no_kind():
