@@ -1,4 +1,5 @@
 """handcoach.learning: feedback bus, features, COACH and baselines, simulated teachers, sessions."""
+from .base import LEARNERS, Learner, LearnerFileError, load_learner, make_learner
 from .feedback import (
     FEEDBACK_KINDS,
     Feedback,
@@ -9,6 +10,11 @@ from .feedback import (
 )
 
 __all__: list[str] = [
+    "LEARNERS",
+    "Learner",
+    "LearnerFileError",
+    "load_learner",
+    "make_learner",
     "FEEDBACK_KINDS",
     "Feedback",
     "FeedbackBus",
