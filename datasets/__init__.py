@@ -5,4 +5,42 @@ import os as _os
 if not _os.environ.get("DISPLAY"):
     _os.environ.setdefault("MUJOCO_GL", "egl")
 
-__all__: list[str] = []
+from .clips import (  # noqa: E402
+    FRAME_SUFFIXES,
+    VIDEO_SUFFIXES,
+    Clip,
+    list_clips,
+    open_clip,
+    open_video,
+    write_clip,
+)
+from .format import (  # noqa: E402
+    FORMAT_VERSION,
+    GESTURES,
+    Annotation,
+    Box,
+    ClipError,
+    Segment,
+    check_against_clip,
+    load_annotation,
+    save_annotation,
+)
+
+__all__ = [
+    "GESTURES",
+    "FORMAT_VERSION",
+    "VIDEO_SUFFIXES",
+    "FRAME_SUFFIXES",
+    "ClipError",
+    "Segment",
+    "Box",
+    "Annotation",
+    "load_annotation",
+    "save_annotation",
+    "check_against_clip",
+    "Clip",
+    "open_clip",
+    "open_video",
+    "list_clips",
+    "write_clip",
+]
