@@ -1,5 +1,6 @@
 """handcoach.learning: feedback bus, features, COACH and baselines, simulated teachers, sessions."""
 from .base import LEARNERS, Learner, LearnerFileError, load_learner, make_learner
+from .features import RBFFeatures, cartpole_features, dribble_features
 from .feedback import (
     FEEDBACK_KINDS,
     Feedback,
@@ -15,6 +16,9 @@ __all__: list[str] = [
     "LearnerFileError",
     "load_learner",
     "make_learner",
+    "RBFFeatures",
+    "cartpole_features",
+    "dribble_features",
     "FEEDBACK_KINDS",
     "Feedback",
     "FeedbackBus",

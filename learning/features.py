@@ -1,0 +1,255 @@
+"""Normalised Gaussian radial basis functions on a grid: the learners' state features.
+
+For an observation ``o`` (d values) and a grid of centres ``c`` (one axis of centres per
+dimension, with widths ``sigma``), feature ``j`` is
+
+    f_j(o) = g_j(o) / sum_i g_i(o),   g_j(o) = exp(-0.5 * sum_d ((o_d - c_jd) / sigma_d)^2)
+
+as in COACH-gym (memberships exp(-0.5 (o - c)^2 / sigma^2), normalised to sum 1). Because the
+grid is a Cartesian product and the kernel is diagonal, the normalised grid is the outer product
+of normalised per-dimension memberships, which is what is computed (16 exponentials instead of
+256 for cart-pole).
+
+Far outside the grid every Gaussian underflows to 0 and the plain normalisation would be 0/0.
+Instead each dimension's memberships are computed relative to the nearest centre's (a
+log-sum-exp shift), so the nearest centre always has membership 1 before normalising: the
+features stay a proper partition of unity and tend to the one-hot vector of the nearest grid
+node, never NaN. (COACH-gym adds 1e-10 to each membership for the same purpose; on the grid the
+two agree to ~1e-10, off the grid ours keeps the nearest node's direction rather than going
+uniform.) Infinite observations are clipped to a million sigmas beyond the grid, where the
+features are already exactly one-hot; NaN observations raise ValueError.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+__all__ = ["RBFFeatures", "cartpole_features", "dribble_features"]
+
+# Beyond this many sigmas outside the grid the features are exactly one-hot in float64; clipping
+# there keeps (o - c)^2 finite for huge or infinite observations.
+_CLIP_SIGMAS = 1e6
+
+
+class RBFFeatures:
+    """Gaussian RBFs on a grid, normalised to sum 1, vectorised.
+
+    Parameters
+    ----------
+    centres_per_dim : sequence of 1-D array-like
+        The centres along each observation dimension (the grid is their product).
+    sigmas : float or sequence of (float or 1-D array-like)
+        Width of the Gaussians per dimension (a scalar for all dimensions, one value per
+        dimension, or one value per centre).
+
+    Attributes
+    ----------
+    n_features : int
+        Product of the number of centres per dimension.
+    n_dims : int
+
+    Examples
+    --------
+    >>> rbf = RBFFeatures([[0.0, 1.0]], sigmas=1.0)
+    >>> rbf(np.array([0.5])).round(3).tolist()
+    [0.5, 0.5]
+    """
+
+    def __init__(self, centres_per_dim: Sequence, sigmas):
+        if len(centres_per_dim) == 0:
+            raise ValueError("The 'centres_per_dim' parameter of RBFFeatures needs at least one dimension.")
+        centres = []
+        for d, c in enumerate(centres_per_dim):
+            c = np.asarray(c, dtype=np.float64).reshape(-1)
+            if c.size == 0 or not np.isfinite(c).all():
+                raise ValueError(
+                    f"The 'centres_per_dim[{d}]' parameter of RBFFeatures must be a non-empty "
+                    f"array of finite floats. Got {c.tolist()} instead."
+                )
+            centres.append(c)
+        n_dims = len(centres)
+        if isinstance(sigmas, (int, float, np.number)) or (isinstance(sigmas, np.ndarray) and sigmas.ndim == 0):
+            sigmas = [sigmas] * n_dims
+        if len(sigmas) != n_dims:
+            raise ValueError(
+                f"The 'sigmas' parameter of RBFFeatures must give one width per dimension "
+                f"({n_dims}). Got {len(sigmas)} instead."
+            )
+        widths = []
+        for d, (s, c) in enumerate(zip(sigmas, centres)):
+            try:
+                s = np.asarray(s, dtype=np.float64)
+            except (TypeError, ValueError):
+                s = np.array([np.nan])
+            s = np.full(c.shape, float(s)) if s.ndim == 0 else s
+            if s.shape != c.shape or not (np.isfinite(s).all() and (s > 0).all()):
+                raise ValueError(
+                    f"The 'sigmas[{d}]' parameter of RBFFeatures must be a float > 0 or one per "
+                    f"centre ({c.size}). Got {sigmas[d]!r} instead."
+                )
+            widths.append(s)
+        self.centres_per_dim = [c.copy() for c in centres]
+        self.sigmas = [s.copy() for s in widths]
+        self.n_dims = n_dims
+        self.shape = tuple(c.size for c in centres)
+        self.n_features = int(np.prod(self.shape))
+
+        k = max(self.shape)
+        # Padded (d, k) tables so one vectorised expression serves every dimension; padding
+        # entries get log-membership -inf (exp -> 0).
+        self._c = np.zeros((n_dims, k))
+        self._inv_s = np.ones((n_dims, k))
+        self._pad = np.zeros((n_dims, k))
+        for d, (c, s) in enumerate(zip(centres, widths)):
+            self._c[d, : c.size] = c
+            self._inv_s[d, : c.size] = 1.0 / s
+            self._pad[d, c.size:] = -np.inf
+        self._ragged = bool(np.isinf(self._pad).any())
+        self._inv_s_half = self._inv_s * np.sqrt(0.5)
+        self._ones = np.ones(k)
+        self._lo = np.array([c.min() - _CLIP_SIGMAS * s.max() for c, s in zip(centres, widths)])
+        self._hi = np.array([c.max() + _CLIP_SIGMAS * s.max() for c, s in zip(centres, widths)])
+        self._lo_list, self._hi_list = self._lo.tolist(), self._hi.tolist()
+
+    # ------------------------------------------------------------------ computing
+    def __call__(self, obs) -> np.ndarray:
+        """Features of one observation ``(d,)`` -> ``(n_features,)``, or of a batch
+        ``(m, d)`` -> ``(m, n_features)``.
+
+        Raises
+        ------
+        ValueError
+            Wrong number of values, or NaN.
+        """
+        x = np.asarray(obs, dtype=np.float64)
+        if x.ndim == 1 and x.shape[0] == self.n_dims:
+            return self._one(x)
+        if x.ndim == 2 and x.shape[1] == self.n_dims:
+            if np.isnan(x).any():
+                raise ValueError("RBFFeatures: the observations contain NaN.")
+            return self._batch(x)
+        raise ValueError(
+            f"RBFFeatures expects observations of shape ({self.n_dims},) or (m, {self.n_dims}). "
+            f"Got {x.shape} instead."
+        )
+
+    transform = __call__
+
+    def memberships(self, x: np.ndarray) -> np.ndarray:
+        """Normalised per-dimension memberships, shape (d, k) (padding columns 0). Clean input."""
+        x = np.minimum(np.maximum(x, self._lo), self._hi)
+        z = (x[:, None] - self._c) * self._inv_s
+        q = -0.5 * z * z
+        if self._ragged:
+            q = q + self._pad
+        q -= q.max(axis=1, keepdims=True)
+        m = np.exp(q)
+        m /= m.sum(axis=1, keepdims=True)
+        return m
+
+    def _one(self, x: np.ndarray) -> np.ndarray:
+        # Hot path (once per control step, ~10 numpy calls): plain exponentials in place, the
+        # normalisation folded into one scalar. Only when a dimension's memberships underflow
+        # (far off the grid), the input is not finite, or the grid is ragged does it take the
+        # shifted, clipped path of `memberships`.
+        inside = not self._ragged
+        if inside:
+            for v, lo, hi in zip(x.tolist(), self._lo_list, self._hi_list):
+                if not lo <= v <= hi:  # also False for NaN
+                    inside = False
+                    break
+        if inside:
+            z = x[:, None] - self._c
+            z *= self._inv_s_half
+            z *= z
+            np.negative(z, out=z)
+            np.exp(z, out=z)
+            sums = (z @ self._ones).tolist()
+            if min(sums) >= 1e-200:  # False for NaN too
+                scale = 1.0
+                for v in sums:
+                    scale *= v
+                return self._outer(z, 1.0 / scale)
+        if np.isnan(x).any():
+            raise ValueError(f"RBFFeatures: the observation contains NaN: {x.tolist()}.")
+        return self._outer(self.memberships(x), 1.0)
+
+    def _outer(self, m: np.ndarray, scale: float) -> np.ndarray:
+        shape = self.shape
+        d = self.n_dims
+        if d == 1:
+            return m[0, : shape[0]] * scale
+        # Pairwise products keep the number of numpy calls low for the 4-D cart-pole grid.
+        parts = []
+        for i in range(0, d - 1, 2):
+            parts.append((m[i, : shape[i], None] * m[i + 1, : shape[i + 1]]).reshape(-1))
+        if d % 2:
+            parts.append(m[d - 1, : shape[d - 1]])
+        f = parts[0]
+        for p in parts[1:]:
+            f = (f[:, None] * p).reshape(-1)
+        if scale != 1.0:
+            f *= scale
+        return f
+
+    def _batch(self, x: np.ndarray) -> np.ndarray:
+        x = np.minimum(np.maximum(x, self._lo), self._hi)
+        z = (x[:, :, None] - self._c) * self._inv_s  # (m, d, k)
+        q = -0.5 * z * z + self._pad
+        q -= q.max(axis=2, keepdims=True)
+        m = np.exp(q)
+        m /= m.sum(axis=2, keepdims=True)
+        f = m[:, 0, : self.shape[0]]
+        for d in range(1, self.n_dims):
+            f = (f[:, :, None] * m[:, d, None, : self.shape[d]]).reshape(x.shape[0], -1)
+        return f
+
+    # ------------------------------------------------------------------ persistence
+    def to_dict(self) -> dict:
+        """JSON-ready description (``type``, ``centres_per_dim``, ``sigmas``)."""
+        return {
+            "type": "RBFFeatures",
+            "centres_per_dim": [c.tolist() for c in self.centres_per_dim],
+            "sigmas": [s.tolist() for s in self.sigmas],
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "RBFFeatures":
+        if not isinstance(d, dict) or d.get("type") != "RBFFeatures":
+            raise ValueError(f"Not an RBFFeatures description: {d!r}")
+        return cls(d["centres_per_dim"], d["sigmas"])
+
+    def __eq__(self, other) -> bool:
+        return (
+            isinstance(other, RBFFeatures)
+            and self.shape == other.shape
+            and all(np.array_equal(a, b) for a, b in zip(self.centres_per_dim, other.centres_per_dim))
+            and all(np.array_equal(a, b) for a, b in zip(self.sigmas, other.sigmas))
+        )
+
+    def __repr__(self) -> str:
+        return f"RBFFeatures(shape={self.shape}, n_features={self.n_features})"
+
+
+def _grid_axis(lo: float, hi: float, n: int) -> tuple[np.ndarray, float]:
+    c = np.linspace(lo, hi, n)
+    return c, float(c[1] - c[0]) if n > 1 else 1.0
+
+
+def cartpole_features() -> RBFFeatures:
+    """The paper's 4x4x4x4 = 256 RBFs for cart-pole [x, x_dot, theta, theta_dot].
+
+    Centres and widths are COACH-gym's: ``linspace(-1.44, 1.44, 4)`` for x,
+    ``linspace(-0.12, 0.12, 4)`` for x_dot, ``linspace(-0.126, 0.126, 4)`` for theta,
+    ``linspace(-0.4, 0.4, 4)`` for theta_dot, sigma equal to the grid spacing.
+    """
+    axes = [_grid_axis(-1.44, 1.44, 4), _grid_axis(-0.12, 0.12, 4),
+            _grid_axis(-0.126, 0.126, 4), _grid_axis(-0.4, 0.4, 4)]
+    return RBFFeatures([c for c, _ in axes], [s for _, s in axes])
+
+
+def dribble_features() -> RBFFeatures:
+    """The paper's 30 RBFs over the robot-ball distance rho in 0..3 m (spacing 3/29 m = sigma)."""
+    c, s = _grid_axis(0.0, 3.0, 30)
+    return RBFFeatures([c], [s])
