@@ -1,5 +1,6 @@
 """handcoach.learning: feedback bus, features, COACH and baselines, simulated teachers, sessions."""
 from .base import LEARNERS, Learner, LearnerFileError, load_learner, make_learner
+from .credit import CreditAssigner, GammaDelay, UniformDelay
 from .features import RBFFeatures, cartpole_features, dribble_features
 from .feedback import (
     FEEDBACK_KINDS,
@@ -17,6 +18,9 @@ __all__: list[str] = [
     "load_learner",
     "make_learner",
     "RBFFeatures",
+    "CreditAssigner",
+    "GammaDelay",
+    "UniformDelay",
     "cartpole_features",
     "dribble_features",
     "FEEDBACK_KINDS",
