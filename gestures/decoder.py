@@ -1,0 +1,113 @@
+"""From per-frame labels to held gestures: `HoldDecoder` and `GestureEvent`.
+
+A hold starts when the same gesture has been seen on ``k`` consecutive frames; its
+`GestureEvent` carries the time of the frame that confirmed it and the mean score over those
+frames. The hold lasts while the gesture keeps being seen and ends after ``release``
+consecutive frames of anything else (a one-frame glitch inside a long hold does not split it
+into two events). A different gesture seen steadily (``k`` frames) during a hold ends it and
+starts the new one.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from handcoach.gestures.roi import _check_number
+
+__all__ = ["GestureEvent", "HoldDecoder", "GESTURE_TO_FEEDBACK"]
+
+GESTURE_TO_FEEDBACK: dict[str, tuple[str, int] | None] = {
+    "positive": ("correction", +1),
+    "negative": ("correction", -1),
+    "reward": ("evaluation", +1),
+    "punishment": ("evaluation", -1),
+    "neutral": None,
+}
+"""What a held gesture means on the feedback bus: ``(kind, value)``, or None for no feedback."""
+
+
+@dataclass(frozen=True)
+class GestureEvent:
+    """The start of a held gesture.
+
+    Attributes
+    ----------
+    t : float
+        Time (seconds, the frames' clock) of the frame that confirmed the hold.
+    gesture : str
+        One of the five gestures.
+    score : float
+        Mean SVM score of the gesture over the confirming frames.
+    frame : int
+        Index of that frame in the stream (-1 when unknown).
+    """
+
+    t: float
+    gesture: str
+    score: float
+    frame: int = -1
+
+
+class HoldDecoder:
+    """k-consecutive-frames hold detector.
+
+    Parameters
+    ----------
+    k : int, default=3
+        Consecutive frames of one gesture that start a hold.
+    release : int, default=3
+        Consecutive frames of something else that end it.
+    none_label : str, default="none"
+
+    Examples
+    --------
+    >>> dec = HoldDecoder(k=2, release=1)
+    >>> [dec.update(i / 10, g, 1.0) for i, g in enumerate(["none", "reward", "reward", "reward"])]
+    [None, None, GestureEvent(t=0.2, gesture='reward', score=1.0, frame=2), None]
+    >>> dec.current_hold
+    ('reward', 0.2)
+    """
+
+    def __init__(self, k=3, release=3, none_label="none"):
+        _check_number(k, "k", "HoldDecoder", 1, integer=True)
+        _check_number(release, "release", "HoldDecoder", 1, integer=True)
+        self.k = k
+        self.release = release
+        self.none_label = none_label
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the current run and hold."""
+        self._run_label = None
+        self._run_len = 0
+        self._run_score = 0.0
+        self._hold = None          # (gesture, start_t)
+        self._off = 0              # frames since the held gesture was last seen
+        self._frame = -1
+
+    @property
+    def current_hold(self):
+        """``(gesture, start_t)`` of the hold in progress, or None."""
+        return self._hold
+
+    def update(self, t: float, label: str, score: float = 0.0):
+        """Feed one frame's label; returns a `GestureEvent` when a hold starts, else None."""
+        self._frame += 1
+        if label == self._run_label:
+            self._run_len += 1
+            self._run_score += score
+        else:
+            self._run_label, self._run_len, self._run_score = label, 1, score
+        if self._hold is not None:
+            if label == self._hold[0]:
+                self._off = 0
+                return None
+            self._off += 1
+            switched = label != self.none_label and label is not None and self._run_len >= self.k
+            if self._off >= self.release or switched:
+                self._hold = None
+        if (self._hold is None and label != self.none_label and label is not None
+                and self._run_len >= self.k):
+            self._hold = (label, t)
+            self._off = 0
+            return GestureEvent(t, label, self._run_score / self._run_len, self._frame)
+        return None

@@ -1,0 +1,347 @@
+"""Evaluating the recogniser on annotated clips (``handcoach evaluate-gestures``).
+
+The metrics are DESIGN.md's "Detection rate" section, exactly:
+
+- a segment of gesture g is detected when the recogniser emits g inside its window — from
+  0.2 s before the annotated start (only g counts in that margin) to 0.3 s after the end —
+  before it emits any other gesture there; each emission serves at most one segment, and
+  repeats of g inside the window are not false alarms;
+- per-gesture detection rate = detected / segments; the headline is their mean over gestures;
+- false alarms = events that match no segment of the same gesture, per minute of video (clips
+  without segments count);
+- latency = emission time - segment start, median and 90th percentile;
+- frame-level confusion over the five gestures and none (the classifier's label on each frame,
+  "none" where nothing is tracked); ROI and tracking IoU on frames with annotated boxes;
+  frames per second of the whole pipeline.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from handcoach.gestures.pipeline import GestureRecognizer
+from handcoach.gestures.roi import box_iou
+
+__all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "match_segments", "evaluate", "summarise"]
+
+PRE_MARGIN_S = 0.2
+POST_MARGIN_S = 0.3
+LABELS = ("positive", "negative", "reward", "punishment", "neutral", "none")
+
+
+def match_segments(segments, events, fps):
+    """Match events to segments by DESIGN.md's rules.
+
+    Parameters
+    ----------
+    segments : sequence of Segment-like (``start``, ``end`` frames, end exclusive; ``gesture``)
+    events : sequence of ``(t, gesture)`` pairs (or objects with ``.t`` and ``.gesture``)
+    fps : float
+
+    Returns
+    -------
+    latencies : list of float or None
+        Per segment (in the given order): emission time - start time, None if missed.
+    false_alarms : list of int
+        Indices (into ``events``) of events that match no segment of their gesture.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as S
+    >>> segs = [S(start=30, end=60, gesture="reward")]
+    >>> match_segments(segs, [(0.9, "reward"), (1.5, "reward"), (3.0, "neutral")], fps=30)
+    ([-0.1], [2])
+    """
+    evs = [(e.t, e.gesture) if hasattr(e, "gesture") else (float(e[0]), str(e[1])) for e in events]
+    order = sorted(range(len(evs)), key=lambda j: evs[j][0])
+    windows = [(s.start / fps - PRE_MARGIN_S, s.end / fps + POST_MARGIN_S) for s in segments]
+    used = [False] * len(evs)
+    latencies = []
+    for s in sorted(range(len(segments)), key=lambda k: segments[k].start):
+        seg = segments[s]
+        t0 = seg.start / fps
+        lo, hi = windows[s]
+        found = None
+        for j in order:
+            t, g = evs[j]
+            if t < lo:
+                continue
+            if t > hi:
+                break
+            if g == seg.gesture:
+                if not used[j]:
+                    found = j
+                    break
+                continue  # already serves an earlier segment
+            if t < t0:
+                continue  # only g counts in the margin before the start
+            break  # another gesture came first
+        if found is not None:
+            used[found] = True
+        latencies.append((s, None if found is None else evs[found][0] - t0))
+    latencies = [lat for _, lat in sorted(latencies)]
+    false_alarms = [
+        j for j, (t, g) in enumerate(evs)
+        if not any(seg.gesture == g and lo <= t <= hi for seg, (lo, hi) in zip(segments, windows))
+    ]
+    return latencies, false_alarms
+
+
+def _clip_run(recognizer, clip):
+    """Run the recogniser over one clip; per-clip raw results."""
+    ann = clip.annotation
+    boxes = {b.frame: b.as_xywh() for b in (ann.boxes if ann is not None else ())}
+    recognizer.reset()
+    events, truth, pred = [], [], []
+    roi_iou, track_iou = [], []
+    frames0, secs0 = recognizer.frames, recognizer.seconds
+    try:
+        for i, t, frame in clip.frames():
+            for ev in recognizer.process(frame, t):
+                events.append((i, ev))
+            last = recognizer.last
+            g = ann.gesture_at(i) if ann is not None else None
+            truth.append(g if g is not None else "none")
+            pred.append(last.label)
+            if i in boxes:
+                roi_iou.append(box_iou(last.roi_box, boxes[i]))
+                track_iou.append(box_iou(last.box, boxes[i]))
+    except ValueError as exc:
+        msg = str(exc)
+        raise ValueError(msg if str(clip.path) in msg else f"{clip.path}: {msg}") from None
+    return {
+        "events": events, "truth": truth, "pred": pred, "roi_iou": roi_iou, "track_iou": track_iou,
+        "frames": recognizer.frames - frames0, "seconds": recognizer.seconds - secs0,
+    }
+
+
+def _meta_groups(clips):
+    """Condition -> value -> clip indices, for meta fields that split the clips."""
+    out = {}
+    keys = sorted({k for c in clips for k in ((c.annotation.meta or {}) if c.annotation else {})})
+    n = len(clips)
+    for k in keys:
+        vals = [(c.annotation.meta or {}).get(k) if c.annotation else None for c in clips]
+        if any(isinstance(v, (dict, list)) for v in vals):
+            continue
+        distinct = sorted({repr(v) for v in vals})
+        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals)
+        if len(distinct) < 2:
+            continue
+        if len(distinct) <= max(2, min(8, n - 1)):
+            groups = {}
+            for i, v in enumerate(vals):
+                groups.setdefault(str(v), []).append(i)
+            out[k] = groups
+        elif numeric and n >= 6:
+            edges = np.quantile(vals, [1 / 3, 2 / 3])
+            groups = {}
+            for i, v in enumerate(vals):
+                b = int(np.searchsorted(edges, v, side="right"))
+                name = ["low", "mid", "high"][b]
+                groups.setdefault(name, []).append(i)
+            out[f"{k} (terciles at {edges[0]:.3g}, {edges[1]:.3g})"] = groups
+    return out
+
+
+def summarise(clips, runs, names=None):
+    """Metrics over a set of clips (all, or one condition's)."""
+    from handcoach.datasets import GESTURES
+
+    per_gesture = {g: [0, 0] for g in GESTURES}
+    latencies = []
+    n_false = 0
+    minutes = 0.0
+    for clip, run in zip(clips, runs):
+        segs = clip.annotation.segments if clip.annotation else ()
+        lats, fas = match_segments(segs, [ev for _, ev in run["events"]], clip.fps)
+        for seg, lat in zip(segs, lats):
+            per_gesture.setdefault(seg.gesture, [0, 0])
+            per_gesture[seg.gesture][1] += 1
+            if lat is not None:
+                per_gesture[seg.gesture][0] += 1
+                latencies.append(lat)
+        n_false += len(fas)
+        minutes += clip.n_frames / clip.fps / 60.0
+    rates = {g: (d / n if n else None) for g, (d, n) in per_gesture.items()}
+    present = [r for r in rates.values() if r is not None]
+    n_seg = sum(n for _, n in per_gesture.values())
+    return {
+        "clips": len(clips),
+        "segments": n_seg,
+        "minutes": minutes,
+        "mean_detection_rate": float(np.mean(present)) if present else None,
+        "detection_rate": rates,
+        "segments_per_gesture": {g: n for g, (_, n) in per_gesture.items()},
+        "false_alarms": n_false,
+        "false_alarms_per_minute": n_false / minutes if minutes > 0 else None,
+        "latency_median_s": float(np.median(latencies)) if latencies else None,
+        "latency_p90_s": float(np.percentile(latencies, 90)) if latencies else None,
+    }
+
+
+def evaluate(model, clips, report_dir, progress: bool = True, log=print) -> dict:
+    """Run the whole pipeline on every clip and write the report.
+
+    Writes ``events.csv`` (clip,frame,t,gesture,score), ``report.json``, ``report.md`` and
+    ``confusion.png`` into ``report_dir`` (created). Files are written to a temporary folder
+    first and moved in only when all are complete. Returns the report dict.
+    """
+    from tqdm.auto import tqdm
+
+    clips = list(clips)
+    if not clips:
+        raise ValueError("evaluate: no clips given.")
+    recognizer = GestureRecognizer(model)
+    runs = []
+    total = sum(c.n_frames for c in clips)
+    with tqdm(total=total, desc="evaluating", unit="frame", disable=not progress) as bar:
+        for clip in clips:
+            runs.append(_clip_run(recognizer, clip))
+            bar.update(clip.n_frames)
+    report = summarise(clips, runs)
+    labels = list(LABELS)
+    conf = np.zeros((len(labels), len(labels)), int)
+    for run in runs:
+        for t, p in zip(run["truth"], run["pred"]):
+            if t in labels and p in labels:
+                conf[labels.index(t), labels.index(p)] += 1
+    roi = [v for r in runs for v in r["roi_iou"]]
+    trk = [v for r in runs for v in r["track_iou"]]
+    frames = sum(r["frames"] for r in runs)
+    secs = sum(r["seconds"] for r in runs)
+    report.update({
+        "confusion_labels": labels,
+        "confusion": conf.tolist(),
+        "frame_accuracy": float(np.trace(conf) / conf.sum()) if conf.sum() else None,
+        "roi_iou_mean": float(np.mean(roi)) if roi else None,
+        "track_iou_mean": float(np.mean(trk)) if trk else None,
+        "iou_frames": len(trk),
+        "fps": frames / secs if secs > 0 else None,
+        "frames": frames,
+        "model": {"C": model.info.get("C"), "threshold": float(model.classifier.threshold)},
+    })
+    conditions = {}
+    for key, groups in _meta_groups(clips).items():
+        conditions[key] = {
+            val: summarise([clips[i] for i in idx], [runs[i] for i in idx]) for val, idx in groups.items()
+        }
+    report["conditions"] = conditions
+    report["per_clip"] = [
+        {"clip": c.name, **{k: v for k, v in summarise([c], [r]).items()
+                            if k in ("segments", "mean_detection_rate", "false_alarms", "latency_median_s")}}
+        for c, r in zip(clips, runs)
+    ]
+    _write_report(Path(report_dir), clips, runs, report)
+    log(headline(report))
+    return report
+
+
+def headline(report) -> str:
+    """The figures ``evaluate-gestures`` prints."""
+    def pct(v):
+        return "n/a" if v is None else f"{100 * v:.1f} %"
+
+    def num(v, fmt="{:.2f}"):
+        return "n/a" if v is None else fmt.format(v)
+
+    per = "  ".join(f"{g} {pct(r)}" for g, r in report["detection_rate"].items() if r is not None)
+    return (
+        f"mean detection rate {pct(report['mean_detection_rate'])} over {report['segments']} segments "
+        f"in {report['clips']} clips ({per})\n"
+        f"false alarms {num(report['false_alarms_per_minute'])}/min ({report['false_alarms']} in "
+        f"{report['minutes']:.1f} min)   latency median {num(report['latency_median_s'])} s, "
+        f"p90 {num(report['latency_p90_s'])} s\n"
+        f"frame accuracy {pct(report['frame_accuracy'])}   ROI IoU {num(report['roi_iou_mean'])}   "
+        f"tracking IoU {num(report['track_iou_mean'])}   {num(report['fps'], '{:.0f}')} frames/s"
+    )
+
+
+def _write_report(report_dir: Path, clips, runs, report):
+    report_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{report_dir.name}.", dir=report_dir.parent))
+    try:
+        with open(tmp / "events.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["clip", "frame", "t", "gesture", "score"])
+            for clip, run in zip(clips, runs):
+                for i, ev in run["events"]:
+                    w.writerow([clip.name, i, f"{ev.t:.4f}", ev.gesture, f"{ev.score:.4f}"])
+        with open(tmp / "report.json", "w") as fh:
+            json.dump(report, fh, indent=2)
+        (tmp / "report.md").write_text(_markdown(report))
+        _confusion_png(tmp / "confusion.png", report)
+        report_dir.mkdir(parents=True, exist_ok=True)
+        for name in ("events.csv", "report.json", "report.md", "confusion.png"):
+            os.replace(tmp / name, report_dir / name)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _markdown(r) -> str:
+    def pct(v):
+        return "n/a" if v is None else f"{100 * v:.1f} %"
+
+    def num(v, fmt="{:.3f}"):
+        return "n/a" if v is None else fmt.format(v)
+
+    lines = ["# Gesture recogniser evaluation", "", "```", headline(r), "```", "",
+             "## Detection (DESIGN.md: window -0.2 s / +0.3 s, first emission decides)", "",
+             "| gesture | segments | detection rate |", "|---|---|---|"]
+    for g, rate in r["detection_rate"].items():
+        lines.append(f"| {g} | {r['segments_per_gesture'].get(g, 0)} | {pct(rate)} |")
+    lines += [f"| **mean** | {r['segments']} | **{pct(r['mean_detection_rate'])}** |", "",
+              f"- false alarms: {r['false_alarms']} in {r['minutes']:.2f} min = "
+              f"{num(r['false_alarms_per_minute'], '{:.2f}')} per minute",
+              f"- latency from segment start: median {num(r['latency_median_s'])} s, "
+              f"90th percentile {num(r['latency_p90_s'])} s",
+              f"- frame-level accuracy {pct(r['frame_accuracy'])}; ROI IoU {num(r['roi_iou_mean'])}, "
+              f"tracking IoU {num(r['track_iou_mean'])} over {r['iou_frames']} boxed frames",
+              f"- {num(r['fps'], '{:.0f}')} frames/s (whole pipeline, {r['frames']} frames)", "",
+              "## Frame-level confusion (rows: truth, columns: recognised)", "",
+              "| | " + " | ".join(r["confusion_labels"]) + " |",
+              "|---" * (len(r["confusion_labels"]) + 1) + "|"]
+    for lab, row in zip(r["confusion_labels"], r["confusion"]):
+        lines.append(f"| {lab} | " + " | ".join(str(v) for v in row) + " |")
+    if r["conditions"]:
+        lines += ["", "## By condition (clip meta fields)", "",
+                  "| field | value | clips | segments | mean detection | false alarms/min | latency median |",
+                  "|---|---|---|---|---|---|---|"]
+        for key, vals in r["conditions"].items():
+            for val, s in vals.items():
+                lines.append(f"| {key} | {val} | {s['clips']} | {s['segments']} | {pct(s['mean_detection_rate'])} "
+                             f"| {num(s['false_alarms_per_minute'], '{:.2f}')} | {num(s['latency_median_s'])} |")
+    lines += ["", "![confusion](confusion.png)", ""]
+    return "\n".join(lines)
+
+
+def _confusion_png(path, r):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    conf = np.asarray(r["confusion"], float)
+    norm = conf / np.maximum(conf.sum(axis=1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(6, 5))
+    im = ax.imshow(norm, cmap="Blues", vmin=0, vmax=1)
+    labels = r["confusion_labels"]
+    ax.set_xticks(range(len(labels)), labels, rotation=40, ha="right")
+    ax.set_yticks(range(len(labels)), labels)
+    for i in range(len(labels)):
+        for j in range(len(labels)):
+            ax.text(j, i, f"{int(conf[i, j])}", ha="center", va="center",
+                    color="white" if norm[i, j] > 0.5 else "black", fontsize=8)
+    ax.set_xlabel("recognised")
+    ax.set_ylabel("annotated")
+    ax.set_title(f"frame-level confusion (accuracy {100 * (r['frame_accuracy'] or 0):.1f} %)")
+    fig.colorbar(im, ax=ax, fraction=0.046)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

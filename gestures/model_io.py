@@ -1,0 +1,171 @@
+"""A trained recogniser on disk: one ``.npz`` file holding arrays and a JSON header, no pickle.
+
+The file at exactly the path given (no suffix added) holds:
+
+- ``header``: the UTF-8 bytes of a JSON object — format name and version, the handcoach version
+  that wrote it, the `RecognizerConfig`, the descriptor's and the classifier's parameters, and
+  what training measured;
+- ``coef``, ``intercept``: the five SVMs as float64 arrays;
+- ``classes``, ``gestures``: labels as fixed-width unicode arrays.
+
+`load_model` opens it with ``allow_pickle=False`` (nothing in it can execute), checks the format
+name and version and every array's shape, and names the file in every error.
+"""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from handcoach.gestures.classifier import GestureSVMs
+from handcoach.gestures.descriptor import LBPTransformer
+from handcoach.gestures.pipeline import RecognizerConfig
+
+__all__ = ["GestureModel", "save_model", "load_model", "MODEL_FORMAT", "MODEL_VERSION"]
+
+MODEL_FORMAT = "handcoach-gesture-model"
+MODEL_VERSION = 1
+
+_DESCRIPTOR_PARAMS = ("P", "R", "method", "grid", "mask_zero")
+_CLASSIFIER_PARAMS = ("C", "threshold", "none_label", "class_weight", "max_iter")
+
+
+@dataclass
+class GestureModel:
+    """A trained recogniser: configuration + fitted descriptor + fitted SVMs.
+
+    Attributes
+    ----------
+    config : RecognizerConfig
+    descriptor : LBPTransformer (fitted)
+    classifier : GestureSVMs (fitted)
+    info : dict
+        What training measured (CV scores, chosen hyper-parameters, clip list); JSON-ready.
+    """
+
+    config: RecognizerConfig
+    descriptor: LBPTransformer
+    classifier: GestureSVMs
+    info: dict = field(default_factory=dict)
+
+
+def save_model(model: GestureModel, path) -> Path:
+    """Write ``model`` to ``path`` (exactly; atomic: a crash leaves no half file). Returns the path."""
+    from handcoach._version import __version__
+
+    if not isinstance(model, GestureModel):
+        raise TypeError(f"save_model takes a GestureModel. Got {type(model).__name__} instead.")
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path}: is a folder; give a file path for the model.")
+    d, c = model.descriptor, model.classifier
+    header = {
+        "format": MODEL_FORMAT,
+        "version": MODEL_VERSION,
+        "handcoach_version": __version__,
+        "config": model.config.to_dict(),
+        "descriptor": {**{k: _jsonable(getattr(d, k)) for k in _DESCRIPTOR_PARAMS},
+                       "window_shape": list(d.window_shape_)},
+        "classifier": {k: _jsonable(getattr(c, k)) for k in _CLASSIFIER_PARAMS},
+        "info": model.info,
+    }
+    arrays = {
+        "header": np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8),
+        "coef": np.asarray(c.coef_, dtype=np.float64),
+        "intercept": np.asarray(c.intercept_, dtype=np.float64),
+        "classes": np.asarray([str(v) for v in c.classes_]),
+        "gestures": np.asarray([str(v) for v in c.gestures_]),
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **arrays)  # a file object: numpy adds no ".npz" to the name
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _jsonable(v):
+    if isinstance(v, tuple):
+        return list(v)
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def load_model(path) -> GestureModel:
+    """Read a model written by `save_model` / ``handcoach train-gestures``.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` does not exist.
+    ValueError
+        If the file is not a handcoach gesture model, comes from another format version, or is
+        damaged; the message names the file.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such model file (write one with `handcoach train-gestures`).")
+    if path.is_dir():
+        raise ValueError(f"{path}: is a folder, not a handcoach gesture model file.")
+    not_model = f"{path}: not a handcoach gesture model (expected the .npz file `handcoach train-gestures` writes)."
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ValueError(f"{not_model} ({exc})") from None
+    if "header" not in arrays or arrays["header"].dtype != np.uint8:
+        raise ValueError(not_model)
+    try:
+        header = json.loads(arrays["header"].tobytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise ValueError(f"{not_model} (its header is not JSON)") from None
+    if not isinstance(header, dict) or header.get("format") != MODEL_FORMAT:
+        raise ValueError(not_model)
+    if header.get("version") != MODEL_VERSION:
+        raise ValueError(
+            f"{path}: gesture model format version {header.get('version')!r} (written by handcoach "
+            f"{header.get('handcoach_version', '?')}); this handcoach reads version {MODEL_VERSION}. "
+            f"Retrain it with `handcoach train-gestures`."
+        )
+    try:
+        config = RecognizerConfig.from_dict(header["config"], where=str(path))
+        dp = dict(header["descriptor"])
+        window_shape = tuple(int(v) for v in dp.pop("window_shape"))
+        dp["grid"] = tuple(dp["grid"])
+        descriptor = LBPTransformer(**dp, window_shape=window_shape)
+        descriptor._validate_params()
+        descriptor.window_shape_ = window_shape
+        descriptor.n_features_in_ = window_shape[0] * window_shape[1]
+        descriptor._prepare()
+        classifier = GestureSVMs(**header["classifier"])
+        coef, intercept = arrays["coef"], arrays["intercept"]
+        classes, gestures = arrays["classes"], arrays["gestures"]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: damaged gesture model ({type(exc).__name__}: {exc}).") from None
+    n_feat = descriptor.n_output_features
+    if (coef.ndim != 2 or coef.shape != (len(gestures), n_feat) or intercept.shape != (len(gestures),)
+            or coef.dtype.kind != "f" or classes.dtype.kind != "U" or gestures.dtype.kind != "U"
+            or not set(gestures.tolist()) <= set(classes.tolist())):
+        raise ValueError(
+            f"{path}: damaged gesture model (weights of shape {coef.shape} for {len(gestures)} gestures "
+            f"and {n_feat} features)."
+        )
+    classifier.classes_ = classes
+    classifier.gestures_ = gestures
+    classifier.coef_ = coef
+    classifier.intercept_ = intercept
+    classifier.n_features_in_ = n_feat
+    classifier._has_none = bool(np.any(classes == classifier.none_label))
+    classifier._prepare()
+    return GestureModel(config, descriptor, classifier, header.get("info", {}))
