@@ -1,0 +1,56 @@
+"""``handcoach train-gestures``: train the gesture recogniser's SVMs from annotated clips."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+NAME = "train-gestures"
+HELP = "train the gesture recogniser (LBP histograms + five SVMs) from an annotated clip folder"
+DESCRIPTION = """\
+Run the recogniser's ROI and tracking over every clip of CLIPS, cut hand windows at the
+annotated boxes (or the tracked ROI where a clip has no boxes) and "none" windows outside the
+segments and on clips without gestures, compute LBP histograms, and choose the SVMs' C and the
+"none" threshold by cross-validation grouped by clip (printed). Writes one .npz model file at
+exactly the path given (arrays + a JSON header; no pickle).
+
+example:
+  handcoach render-clips train --clips 40 --seed 11 --no-hand 4
+  handcoach train-gestures train -o model
+  handcoach evaluate-gestures model other_clips --report report
+"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("clips", type=Path, metavar="CLIPS", help="folder of annotated clips")
+    parser.add_argument("-o", "--output", type=Path, required=True, metavar="MODEL",
+                        help="model file to write (exactly this path)")
+    parser.add_argument("--folds", type=int, default=4, metavar="N",
+                        help="cross-validation folds, grouped by clip (default 4)")
+    parser.add_argument("--frame-step", type=int, default=2, metavar="N",
+                        help="use every N-th frame (default 2)")
+    parser.add_argument("--k", type=int, default=None, metavar="N",
+                        help="frames a gesture must be seen in a row to start a hold (default 3)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random 'none' windows and solvers")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def run(args) -> int:
+    from dataclasses import replace
+
+    from handcoach.datasets import list_clips
+    from handcoach.gestures import RecognizerConfig, TrainConfig, save_model, train_model
+
+    if args.output.is_dir():
+        raise ValueError(f"{args.output}: is a folder; -o takes the path of the model file to write.")
+    clips = list_clips(args.clips)
+    recognizer = RecognizerConfig()
+    if args.k is not None:
+        if args.k < 1:
+            raise ValueError(f"--k must be >= 1. Got {args.k} instead.")
+        recognizer = replace(recognizer, decoder={**recognizer.decoder, "k": args.k})
+    config = TrainConfig(recognizer=recognizer, n_splits=max(2, args.folds), frame_step=args.frame_step,
+                         seed=args.seed)
+    model = train_model(clips, config, progress=not args.quiet)
+    save_model(model, args.output)
+    print(f"wrote {args.output}")
+    return 0
