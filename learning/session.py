@@ -1,0 +1,576 @@
+"""Teaching sessions: env + learner + feedback source + seed -> a session folder, written as it goes.
+
+The step loop (:func:`run_episode`) is small and knows nothing of where feedback comes from: a
+:class:`FeedbackSource` is told what the agent did at each step and puts whatever feedback
+exists by then on the bus. :class:`TeacherSource` is a simulated teacher speaking through a
+channel (keyboard by default; a ``channel_factory`` plugs in the camera channel of
+``handcoach.gestures``); a video replay with a recogniser is another source.
+
+Each control step k of an episode, at session time ``t = t0 + k * dt``::
+
+    a = learner.act(obs)
+    next_obs, r, terminated, truncated, info = env.step(a)
+    source.step(t, obs, a)                 # teacher -> channel -> bus
+    taken = bus.take(until=t + dt)         # everything said before the step ends
+    learner.update(obs, a, r, taken, next_obs, terminated, t)
+
+The session folder (see :mod:`handcoach.learning.session_io` for the formats)::
+
+    config.json          the SessionConfig, env id, subject traits, package versions
+    events.jsonl         every feedback taken: {"episode", "step", "t", "kind", "value", "source"}
+    episodes.csv         one row per finished episode (episode,steps,return,feedbacks,...)
+    checkpoints/         ep-NNNN.npz + ep-NNNN.json (learner) + ep-NNNN.state.json (session)
+    curve.png            performance per episode (updated every few episodes)
+    summary.json         EC and AP (both EC definitions) when the session ends
+
+Determinism: episode e (1-based) draws its env seed, teacher and channel randomness from
+``SeedSequence(seed, spawn_key=(e,))``; the learner's own random state is in its checkpoint.
+So a resumed session writes the same ``episodes.csv`` as an unbroken one.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Callable, Protocol, runtime_checkable
+
+import numpy as np
+
+from .feedback import FeedbackBus, FeedbackChannel, KeyboardChannel
+from .metrics import average_performance, episodes_to_convergence, episodes_to_threshold
+from .session_io import (
+    EPISODE_COLUMNS,
+    SessionFolder,
+    SessionResumeError,
+)
+from .teachers import SimulatedTeacher, Traits, subject_traits
+
+__all__ = [
+    "ENVS",
+    "EPISODE_COLUMNS",
+    "NoSource",
+    "PERFORMANCE",
+    "SessionResumeError",
+    "keyboard_channel",
+    "EpisodeStats",
+    "FeedbackSource",
+    "Session",
+    "SessionConfig",
+    "SessionResult",
+    "TeacherSource",
+    "episode_seeds",
+    "load_session_config",
+    "run_episode",
+    "run_session",
+]
+
+# Short names of the two problems -> Gymnasium ids (registered by ``import handcoach.sims``).
+ENVS = {"cartpole": "handcoach/CartPole-v0", "dribble": "handcoach/Dribble-v0"}
+# What "performance" means per problem (the column EC/AP and curve.png use): cart-pole is
+# steps balanced (= the return); dribbling is the average reward per step, as the paper's
+# Table 1 reports it (the return of a dribbling episode grows with its length, i.e. slowness).
+PERFORMANCE = {"cartpole": "return", "dribble": "mean_reward"}
+CHANNELS = ("keyboard", "camera")
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    """Everything that makes a session what it is (written to ``config.json``).
+
+    Two sessions with equal configs produce the same episodes, bit for bit.
+    """
+
+    env: str = "cartpole"
+    """Problem: "cartpole" or "dribble" (or a full Gymnasium id)."""
+    env_kwargs: dict = field(default_factory=dict)
+    """Keyword arguments of ``gym.make`` (e.g. ``{"fail_angle_deg": 40.0}``)."""
+    learner: str = "coach"
+    """coach, tamer, actamer or sarsa."""
+    learner_params: dict = field(default_factory=dict)
+    """Constructor parameters of the learner, JSON-ready (defaults: the literature's)."""
+    subject: int | None = 0
+    """Simulated subject number (its traits come from ``subject_traits``); None: no teacher."""
+    population_seed: int = 0
+    """Seed of the simulated population ``subject`` is drawn from."""
+    traits: dict | None = None
+    """Explicit teacher traits overriding the subject's (field names of ``Traits``)."""
+    seed: int = 0
+    """Session seed: env starts, teacher and channel randomness, learner initialisation."""
+    episodes: int = 30
+    """Number of episodes to run (a resumed session may raise it)."""
+    channel: str = "keyboard"
+    """How the teacher's signal reaches the bus: "keyboard" or "camera" (needs a factory)."""
+    source: str = "teacher"
+    """Feedback source: "teacher" (simulated), or a name given with a ``source_factory``."""
+    source_params: dict = field(default_factory=dict)
+    """Parameters of a custom source (video path, model path, ...), JSON-ready."""
+    max_steps: int | None = None
+    """Step cap per episode; None keeps the env's own (5,000 for cart-pole)."""
+    reset_pause_s: float = 1.0
+    """Session-clock time between episodes (the reset a person watches)."""
+    plot_every: int = 5
+    """Redraw ``curve.png`` every this many episodes (and at the end)."""
+
+    def __post_init__(self):
+        def bad(name, expected):
+            return ValueError(
+                f"The '{name}' field of SessionConfig must be {expected}. "
+                f"Got {getattr(self, name)!r} instead."
+            )
+
+        if not isinstance(self.env, str) or not self.env:
+            raise bad("env", f"one of {sorted(ENVS)} or a Gymnasium id")
+        if not isinstance(self.learner, str) or not self.learner:
+            raise bad("learner", "a learner name (coach, tamer, actamer, sarsa)")
+        for name in ("env_kwargs", "learner_params", "source_params"):
+            if not isinstance(getattr(self, name), dict):
+                raise bad(name, "a dict")
+        if self.traits is not None and not isinstance(self.traits, dict):
+            raise bad("traits", "None or a dict of Traits fields")
+        if self.subject is not None and (
+            isinstance(self.subject, bool) or not isinstance(self.subject, int) or self.subject < 0
+        ):
+            raise bad("subject", "None or an int >= 0")
+        for name in ("seed", "population_seed"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise bad(name, "an int >= 0")
+        if isinstance(self.episodes, bool) or not isinstance(self.episodes, int) or self.episodes < 1:
+            raise bad("episodes", "an int >= 1")
+        if self.channel not in CHANNELS:
+            raise bad("channel", f"one of {CHANNELS}")
+        if not isinstance(self.source, str) or not self.source:
+            raise bad("source", "a source name")
+        if self.max_steps is not None and (
+            isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or self.max_steps < 1
+        ):
+            raise bad("max_steps", "None or an int >= 1")
+        if not (isinstance(self.reset_pause_s, (int, float)) and 0 <= self.reset_pause_s < math.inf):
+            raise bad("reset_pause_s", "a number of seconds >= 0")
+        if isinstance(self.plot_every, bool) or not isinstance(self.plot_every, int) or self.plot_every < 1:
+            raise bad("plot_every", "an int >= 1")
+
+    @property
+    def env_id(self) -> str:
+        return ENVS.get(self.env, self.env)
+
+    @property
+    def performance(self) -> str:
+        """The episodes.csv column that EC, AP and curve.png are computed on."""
+        return PERFORMANCE.get(self.env, "return")
+
+    def teacher_traits(self) -> Traits | None:
+        """The simulated teacher's traits (None when the session has no simulated teacher)."""
+        if self.traits is not None:
+            return Traits.from_dict(self.traits)
+        if self.subject is None:
+            return None
+        return subject_traits(self.subject, self.population_seed)
+
+    def to_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "SessionConfig") -> "SessionConfig":
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValueError(f"{where}: unknown config field(s) {unknown}; expected some of {sorted(names)}.")
+        return cls(**data)
+
+
+def episode_seeds(seed: int, episode: int) -> dict[str, np.random.SeedSequence]:
+    """The seed sequences of episode ``episode`` (1-based): env, teacher, channel, learner."""
+    env_ss, teacher_ss, channel_ss, learner_ss = np.random.SeedSequence(
+        seed, spawn_key=(episode,)
+    ).spawn(4)
+    return {"env": env_ss, "teacher": teacher_ss, "channel": channel_ss, "learner": learner_ss}
+
+
+# ----------------------------------------------------------------------------- feedback sources
+@runtime_checkable
+class FeedbackSource(Protocol):
+    """Where a session's feedback comes from; the step loop calls it once per control step.
+
+    ``step(t, obs, action)`` is told that the agent, in ``obs``, took ``action`` at session time
+    ``t`` (the step lasts ``dt``); it publishes on the bus every feedback given up to ``t + dt``
+    (a simulated teacher: its signal through a channel; a video replay: the recogniser's
+    events for the frames up to then).
+    """
+
+    def start_episode(self, episode: int, seeds: dict[str, np.random.SeedSequence], t0: float) -> None:
+        ...
+
+    def step(self, t: float, obs: np.ndarray, action: np.ndarray) -> None:
+        ...
+
+    def end_episode(self) -> None:
+        ...
+
+
+class NoSource:
+    """No feedback at all (SARSA, or a learner that listens to nothing)."""
+
+    def start_episode(self, episode, seeds, t0):
+        pass
+
+    def step(self, t, obs, action):
+        pass
+
+    def end_episode(self):
+        pass
+
+
+ChannelFactory = Callable[[FeedbackBus, np.random.SeedSequence], FeedbackChannel]
+"""``factory(bus, seed_sequence) -> FeedbackChannel``; called at the start of every episode."""
+
+
+def keyboard_channel(bus: FeedbackBus, seeds: np.random.SeedSequence | None = None) -> KeyboardChannel:
+    """The default channel factory: a `KeyboardChannel` publishing as source "teacher"."""
+    return KeyboardChannel(bus, source="teacher")
+
+
+class TeacherSource:
+    """A simulated teacher speaking through a channel (keyboard or camera).
+
+    Parameters
+    ----------
+    teacher : SimulatedTeacher
+    bus : FeedbackBus
+    learner_kind : {"correction", "evaluation", None}
+        What the learner listens to; the teacher gives that kind of feedback.
+    channel_factory : callable, default `keyboard_channel`
+        ``factory(bus, seed_sequence) -> FeedbackChannel``, one channel per episode.
+    """
+
+    def __init__(self, teacher: SimulatedTeacher, bus: FeedbackBus, learner_kind: str | None,
+                 channel_factory: ChannelFactory | None = None):
+        self.teacher = teacher
+        self.bus = bus
+        self.learner_kind = learner_kind
+        self.channel_factory = channel_factory or keyboard_channel
+        self.channel: FeedbackChannel | None = None
+
+    def start_episode(self, episode, seeds, t0):
+        self.teacher.reset(np.random.default_rng(seeds["teacher"]))
+        self.channel = self.channel_factory(self.bus, seeds["channel"])
+        # Bound once: these run 50 times a simulated second.
+        self._signal = self.teacher.signal
+        self._send = self.channel.send
+
+    def step(self, t, obs, action):
+        self._send(t, self._signal(t, obs, action, self.learner_kind))
+
+    def end_episode(self):
+        if self.channel is not None:
+            self.channel.close()
+            self.channel = None
+
+
+# ----------------------------------------------------------------------------- the step loop
+@dataclass
+class EpisodeStats:
+    """What one episode did (a row of episodes.csv, plus the clock)."""
+
+    episode: int
+    steps: int = 0
+    ret: float = 0.0
+    feedbacks: int = 0
+    positive: int = 0
+    negative: int = 0
+    terminated: bool = False
+    t_start: float = 0.0
+    t_end: float = 0.0
+
+    @property
+    def mean_reward(self) -> float:
+        return self.ret / self.steps if self.steps else 0.0
+
+    def row(self) -> dict:
+        return {
+            "episode": self.episode,
+            "steps": self.steps,
+            "return": self.ret,
+            "feedbacks": self.feedbacks,
+            "mean_reward": self.mean_reward,
+            "positive": self.positive,
+            "negative": self.negative,
+            "terminated": int(self.terminated),
+            "t_start": self.t_start,
+            "t_end": self.t_end,
+        }
+
+
+def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_seed: int | None,
+                t0: float, dt: float, max_steps: int | None = None,
+                on_feedback: Callable | None = None) -> EpisodeStats:
+    """Run one episode: act, step the env, let the source speak, take feedback, update.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+    learner : Learner
+    bus : FeedbackBus
+        The bus the source publishes on; events left on it at the end are dropped.
+    source : FeedbackSource
+        Already started for this episode (``source.start_episode``).
+    episode : int
+        Episode number, for the stats and ``on_feedback``.
+    env_seed : int or None
+        ``env.reset(seed=...)``.
+    t0, dt : float
+        Session time of the first step, and the control period (s).
+    max_steps : int, optional
+        Stop after this many steps even if the env has not ended the episode.
+    on_feedback : callable, optional
+        ``on_feedback(episode, step, taken)`` for every step that took feedback (the event log).
+
+    Returns
+    -------
+    EpisodeStats
+    """
+    stats = EpisodeStats(episode=episode, t_start=t0)
+    obs, _ = env.reset(seed=env_seed)
+    act, update, env_step, take, src_step = learner.act, learner.update, env.step, bus.take, source.step
+    cap = max_steps if max_steps is not None else math.inf
+    ret = 0.0
+    n_fb = n_pos = n_neg = 0
+    k = 0
+    terminated = False
+    while k < cap:
+        t = t0 + k * dt
+        action = act(obs)
+        next_obs, reward, terminated, truncated, _ = env_step(action)
+        src_step(t, obs, action)
+        taken = take(t + dt)
+        if taken:
+            n_fb += len(taken)
+            for fb in taken:
+                if fb.value > 0:
+                    n_pos += 1
+                else:
+                    n_neg += 1
+            if on_feedback is not None:
+                on_feedback(episode, k, taken)
+        update(obs, action, reward, taken, next_obs, terminated, t)
+        ret += reward
+        obs = next_obs
+        k += 1
+        if terminated or truncated:
+            break
+    learner.end_episode()
+    bus.take(math.inf)  # what arrives after the episode's last step belongs to no step
+    stats.steps, stats.ret, stats.feedbacks = k, float(ret), n_fb
+    stats.positive, stats.negative, stats.terminated = n_pos, n_neg, bool(terminated)
+    stats.t_end = t0 + k * dt
+    return stats
+
+
+# ----------------------------------------------------------------------------- sessions
+@dataclass
+class SessionResult:
+    """A finished (or stopped) session: per-episode rows and the Table 1 metrics."""
+
+    folder: Path
+    rows: list[dict]
+    performance: str
+    ec: int | None = None
+    ec_smoothed: int | None = None
+    ap: float | None = None
+
+    @property
+    def returns(self) -> list[float]:
+        return [float(r[self.performance]) for r in self.rows]
+
+
+SourceFactory = Callable[["SessionConfig", FeedbackBus, object], FeedbackSource]
+"""``factory(config, bus, learner) -> FeedbackSource``, replacing the simulated teacher."""
+
+
+class Session:
+    """One teaching session, written to ``out_dir`` as it goes.
+
+    Parameters
+    ----------
+    config : SessionConfig
+    out_dir : path-like
+        The session folder. A fresh session needs it absent or empty.
+    channel_factory : callable, optional
+        ``factory(bus, seed_sequence) -> FeedbackChannel`` for the teacher's signal (default:
+        the keyboard). Required for ``config.channel == "camera"``.
+    source_factory : callable, optional
+        ``factory(config, bus, learner) -> FeedbackSource``: feedback from somewhere other than
+        a simulated teacher (a video replay through the recogniser, a live keyboard).
+    env_factory : callable, optional
+        ``factory(config) -> gymnasium.Env``; default ``gym.make(config.env_id, **env_kwargs)``.
+    learner_factory : callable, optional
+        ``factory(config, env) -> Learner``; default ``make_learner(config.learner, env,
+        **config.learner_params)``. Resuming loads ``type(learner).load(checkpoint)``.
+
+    Examples
+    --------
+    >>> cfg = SessionConfig(env="cartpole", learner="coach", subject=0, episodes=30)
+    >>> result = Session(cfg, "/tmp/coach-s0").run()          # doctest: +SKIP
+    >>> result.ec, result.ap                                    # doctest: +SKIP
+    """
+
+    def __init__(self, config: SessionConfig, out_dir, *, channel_factory: ChannelFactory | None = None,
+                 source_factory: SourceFactory | None = None,
+                 env_factory: Callable[[SessionConfig], object] | None = None,
+                 learner_factory: Callable[[SessionConfig, object], object] | None = None):
+        if not isinstance(config, SessionConfig):
+            raise TypeError(f"config must be a SessionConfig. Got {type(config).__name__} instead.")
+        if config.channel == "camera" and channel_factory is None and source_factory is None:
+            raise ValueError(
+                "The 'camera' channel needs a channel_factory (handcoach.gestures provides it; "
+                "the CLI wires it). Use channel='keyboard' for the signal without pixels."
+            )
+        if config.source != "teacher" and source_factory is None:
+            raise ValueError(
+                f"The feedback source {config.source!r} needs a source_factory; "
+                "only 'teacher' (the simulated teacher) is built in."
+            )
+        self.config = config
+        self.folder = SessionFolder(out_dir)
+        self.channel_factory = channel_factory
+        self.source_factory = source_factory
+        self.env_factory = env_factory or _make_env
+        self.learner_factory = learner_factory or _make_learner
+
+    # -- building blocks
+    def _make_source(self, bus, learner):
+        cfg = self.config
+        if self.source_factory is not None:
+            return self.source_factory(cfg, bus, learner)
+        kind = getattr(learner, "listens_to", None)
+        traits = cfg.teacher_traits()
+        if kind is None or traits is None:
+            return NoSource()
+        teacher = SimulatedTeacher(cfg.env_id, traits, np.random.default_rng(cfg.seed))
+        return TeacherSource(teacher, bus, kind, self.channel_factory)
+
+    # -- running
+    def run(self, *, resume: bool = False, progress: bool = True,
+            stop_after: int | None = None) -> SessionResult:
+        """Run (or resume) the session to ``config.episodes`` episodes.
+
+        Parameters
+        ----------
+        resume : bool
+            Continue the session in the folder from its last complete episode. The folder's
+            config must equal this one (``episodes`` may grow); otherwise nothing is touched.
+        progress : bool
+            Show a tqdm bar (one tick per episode, the last return beside it).
+        stop_after : int, optional
+            Stop after this many episodes in this call (tests and time-boxed runs).
+
+        Raises
+        ------
+        SessionResumeError (a ValueError)
+            The folder is not a session, holds another config, or a checkpoint is unreadable.
+        """
+        cfg = self.config
+        folder = self.folder
+        env = self.env_factory(cfg)
+        try:
+            learner = self.learner_factory(cfg, env)
+            traits = cfg.teacher_traits() if cfg.source == "teacher" else None
+            if resume:
+                state = folder.prepare_resume(cfg, type(learner))
+                if state.learner is not None:
+                    learner = state.learner
+                done, t_next, rows = state.episode, state.t_next, state.rows
+            else:
+                folder.create(cfg, traits, learner=learner)
+                done, t_next, rows = 0, 0.0, []
+            dt = float(env.unwrapped.dt)
+            bus = FeedbackBus()
+            source = self._make_source(bus, learner)
+            perf = cfg.performance
+            last = cfg.episodes if stop_after is None else min(cfg.episodes, done + stop_after)
+            bar = None
+            if progress and last > done:
+                from tqdm.auto import tqdm
+
+                bar = tqdm(total=cfg.episodes, initial=done, unit="ep",
+                           desc=f"{cfg.learner} {cfg.env}", dynamic_ncols=True)
+            try:
+                with folder.event_log() as log:
+                    for episode in range(done + 1, last + 1):
+                        seeds = episode_seeds(cfg.seed, episode)
+                        source.start_episode(episode, seeds, t_next)
+                        wall = time.perf_counter()
+                        try:
+                            stats = run_episode(
+                                env, learner, bus, source, episode=episode,
+                                env_seed=int(seeds["env"].generate_state(1)[0]),
+                                t0=t_next, dt=dt, max_steps=cfg.max_steps, on_feedback=log.write,
+                            )
+                        finally:
+                            source.end_episode()
+                        wall = time.perf_counter() - wall
+                        log.flush()
+                        row = stats.row()
+                        t_next = stats.t_end + cfg.reset_pause_s
+                        folder.finish_episode(learner, row, t_next=t_next, wall_s=wall)
+                        rows.append(row)
+                        if bar is not None:
+                            bar.set_postfix_str(f"{perf}={row[perf]:.4g} steps={row['steps']}")
+                            bar.update(1)
+                        if episode % cfg.plot_every == 0:
+                            folder.plot(cfg, [r[perf] for r in rows])
+            finally:
+                if bar is not None:
+                    bar.close()
+        finally:
+            env.close()
+        result = SessionResult(folder.path, rows, perf)
+        if rows:
+            values = result.returns
+            result.ap = average_performance(values)
+            result.ec = episodes_to_convergence(values)
+            result.ec_smoothed = episodes_to_threshold(values)
+            folder.plot(cfg, values, ec=result.ec, ap=result.ap)
+            folder.write_summary(result, complete=len(rows) >= cfg.episodes)
+        return result
+
+
+def _make_learner(cfg: SessionConfig, env):
+    from .base import _decode, make_learner
+
+    params = {k: _decode(v) for k, v in cfg.learner_params.items()}
+    return make_learner(cfg.learner, env, **params)
+
+
+def _make_env(cfg: SessionConfig):
+    import gymnasium as gym
+
+    import handcoach.sims  # noqa: F401  (registers the handcoach/ ids)
+
+    kwargs = dict(cfg.env_kwargs)
+    if cfg.max_steps is not None:
+        kwargs.setdefault("max_episode_steps", cfg.max_steps)
+    if cfg.env not in ENVS and "/" not in cfg.env:
+        raise ValueError(f"Unknown env {cfg.env!r}. Choose one of: {', '.join(ENVS)}.")
+    try:
+        return gym.make(cfg.env_id, disable_env_checker=True, **kwargs)
+    except gym.error.Error as exc:
+        raise ValueError(f"Cannot make env {cfg.env_id!r} with {kwargs}: {exc}") from None
+
+
+def run_session(config: SessionConfig, out_dir, channel_factory: ChannelFactory | None = None,
+                resume: bool = False, *, progress: bool = True,
+                source_factory: SourceFactory | None = None,
+                stop_after: int | None = None) -> SessionResult:
+    """Run a session into ``out_dir`` (see :class:`Session`); ``resume`` continues one."""
+    return Session(config, out_dir, channel_factory=channel_factory,
+                   source_factory=source_factory).run(resume=resume, progress=progress,
+                                                      stop_after=stop_after)
+
+
+
+def load_session_config(folder) -> SessionConfig:
+    """The `SessionConfig` stored in a session folder's config.json (to resume or replay it)."""
+    f = SessionFolder(folder)
+    return SessionConfig.from_dict(f.read_meta()["config"], where=str(f.config_path))
