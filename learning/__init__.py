@@ -1,5 +1,6 @@
 """handcoach.learning: feedback bus, features, COACH and baselines, simulated teachers, sessions."""
 from .base import LEARNERS, Learner, LearnerFileError, load_learner, make_learner
+from .coach import COACH
 from .credit import CreditAssigner, GammaDelay, UniformDelay
 from .features import RBFFeatures, cartpole_features, dribble_features
 from .feedback import (
@@ -17,6 +18,7 @@ __all__: list[str] = [
     "LearnerFileError",
     "load_learner",
     "make_learner",
+    "COACH",
     "RBFFeatures",
     "CreditAssigner",
     "GammaDelay",
