@@ -10,8 +10,11 @@ constant ``threshold``, so ``argmax`` of the decision is always the prediction.
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.exceptions import ConvergenceWarning
 from sklearn.svm import LinearSVC
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
@@ -31,8 +34,9 @@ class GestureSVMs(ClassifierMixin, BaseEstimator):
         ``none_label`` is among the training labels.
     none_label : str, default="none"
         The label of windows that show no gesture.
-    class_weight : "balanced" or None, default="balanced"
-        Passed to each SVM (a gesture is rare against the rest).
+    class_weight : "balanced", dict or None, default="balanced"
+        "balanced": each one-vs-rest SVM weighs its two sides equally (a gesture is rare
+        against the rest); a dict ``{label: weight}`` weighs the samples of each label.
     max_iter : int, default=5000
         Iterations of each LinearSVC.
     random_state : int, Generator or None, default=0
@@ -84,20 +88,27 @@ class GestureSVMs(ClassifierMixin, BaseEstimator):
         seed = self.random_state
         if isinstance(seed, np.random.Generator):
             seed = int(seed.integers(2 ** 31 - 1))
-        coefs, intercepts = [], []
+        cw = self.class_weight
+        if not (cw is None or cw == "balanced" or isinstance(cw, dict)):
+            raise ValueError(
+                f"The 'class_weight' parameter of GestureSVMs must be 'balanced', a dict or None. Got {cw!r} instead."
+            )
+        # A dict weighs the original labels: it becomes per-sample weights of every binary SVM.
+        sample_weight = np.array([cw.get(v, 1.0) for v in y], float) if isinstance(cw, dict) else None
+        coefs, intercepts, n_iter = [], [], []
         for g in self.gestures_:
             target = (y == g).astype(int)
-            svm = LinearSVC(C=self.C, class_weight=self.class_weight, max_iter=self.max_iter,
-                            random_state=seed, dual="auto")
-            import warnings
-            from sklearn.exceptions import ConvergenceWarning
+            svm = LinearSVC(C=self.C, class_weight=cw if cw == "balanced" else None,
+                            max_iter=self.max_iter, random_state=seed, dual="auto")
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
-                svm.fit(X, target)
+                svm.fit(X, target, sample_weight=sample_weight)
             coefs.append(svm.coef_[0])
             intercepts.append(svm.intercept_[0])
+            n_iter.append(int(np.max(svm.n_iter_)))
         self.coef_ = np.asarray(coefs)
         self.intercept_ = np.asarray(intercepts)
+        self.n_iter_ = np.asarray(n_iter)
         self._prepare()
         return self
 

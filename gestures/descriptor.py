@@ -116,7 +116,7 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
         X = np.asarray(X) if not hasattr(X, "shape") and not hasattr(X, "__array__") else X
         if hasattr(X, "ndim") and X.ndim == 3:  # a stack of images
             X = np.asarray(X).reshape(len(X), -1)
-        return validate_data(self, X, reset=reset, dtype=None, ensure_min_samples=1)
+        return validate_data(self, X, reset=reset, dtype="numeric", ensure_min_samples=1)
 
     def _prepare(self):
         h, w = self.window_shape_
@@ -162,8 +162,8 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
             # Floating images are fine for us: LBP only compares neighbours.
             warnings.simplefilter("ignore")
             for i, row in enumerate(X):
-                img = row.reshape(self.window_shape_)
-                img = img.astype(np.uint8) if integral else np.ascontiguousarray(img, dtype=np.float64)
+                # A fresh array: skimage's kernel needs writable memory (X may be a read-only memmap).
+                img = np.array(row.reshape(self.window_shape_), dtype=np.uint8 if integral else np.float64)
                 out[i] = self.describe(img)
         return out
 

@@ -119,11 +119,14 @@ def load_model(path) -> GestureModel:
     if path.is_dir():
         raise ValueError(f"{path}: is a folder, not a handcoach gesture model file.")
     not_model = f"{path}: not a handcoach gesture model (expected the .npz file `handcoach train-gestures` writes)."
+    if not zipfile.is_zipfile(path):
+        raise ValueError(not_model)
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ValueError(f"{not_model} ({exc})") from None
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError):
+        # e.g. an object array inside: never unpickled, so not one of ours.
+        raise ValueError(f"{not_model} (unreadable or holds objects)") from None
     if "header" not in arrays or arrays["header"].dtype != np.uint8:
         raise ValueError(not_model)
     try:

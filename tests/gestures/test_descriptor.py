@@ -1,0 +1,71 @@
+import numpy as np
+import pytest
+from skimage.feature import local_binary_pattern
+
+from handcoach.gestures import LBPTransformer
+
+import synth
+
+
+def test_a_flat_window_puts_its_interior_in_the_all_ones_uniform_code():
+    X = np.full((1, 36), 100, np.uint8)  # 6 x 6
+    f = LBPTransformer(method="uniform", grid=(1, 1)).fit_transform(X)
+    # skimage reads outside the image as 0, so only the 4 x 4 interior sees all P=8
+    # neighbours >= its centre: code 8 for 16 of the 36 pixels, square-rooted.
+    assert f[0, 8] == pytest.approx(np.sqrt(16 / 36))
+
+
+def test_cells_hold_the_square_root_of_their_code_fractions():
+    rng = np.random.default_rng(0)
+    img = rng.integers(1, 256, (8, 8)).astype(np.uint8)
+    t = LBPTransformer(method="uniform", grid=(2, 2)).fit(img.reshape(1, -1))
+    codes = local_binary_pattern(img, 8, 1.0, "uniform").astype(int)
+    expected = []
+    for cy in range(2):
+        for cx in range(2):
+            cell = codes[4 * cy:4 * cy + 4, 4 * cx:4 * cx + 4].ravel()
+            expected.append(np.sqrt(np.bincount(cell, minlength=10) / 16))
+    np.testing.assert_allclose(t.transform(img.reshape(1, -1))[0], np.concatenate(expected))
+
+
+def test_zero_pixels_are_left_out_of_the_histograms():
+    img = np.full((8, 8), 100, np.uint8)
+    img[:, :4] = 0  # blanked background on the left
+    f = LBPTransformer(method="uniform", grid=(1, 2)).fit_transform(img.reshape(1, -1))
+    assert f[0, :10].sum() == 0.0          # the left cell holds no hand pixel
+    assert f[0, 10:].sum() > 0.0
+
+
+def test_pointing_up_and_pointing_down_give_different_features():
+    img = np.zeros((48, 48, 3), np.uint8)
+    synth.draw_hand(img, "positive", 24, 32, 7)
+    up = np.maximum(img[:, :, 0], 0)
+    down = up[::-1].copy()
+    t = LBPTransformer().fit(up.reshape(1, -1))
+    fu, fd = t.transform(np.stack([up, down]).reshape(2, -1))
+    assert np.linalg.norm(fu - fd) > 0.5 * np.linalg.norm(fu)
+
+
+def test_a_stack_of_images_is_accepted_like_flattened_rows():
+    rng = np.random.default_rng(1)
+    imgs = rng.integers(0, 256, (3, 16, 16)).astype(np.uint8)
+    t = LBPTransformer(grid=(2, 2))
+    np.testing.assert_array_equal(t.fit_transform(imgs), t.fit_transform(imgs.reshape(3, -1)))
+    assert t.window_shape_ == (16, 16)
+
+
+def test_describe_is_the_fast_path_of_transform():
+    rng = np.random.default_rng(2)
+    img = rng.integers(0, 256, (24, 24)).astype(np.uint8)
+    t = LBPTransformer(grid=(3, 3)).fit(img.reshape(1, -1))
+    np.testing.assert_array_equal(t.describe(img), t.transform(img.reshape(1, -1))[0])
+
+
+def test_window_shape_that_does_not_fit_the_rows_is_an_error():
+    with pytest.raises(ValueError, match="window_shape"):
+        LBPTransformer(window_shape=(4, 4)).fit(np.zeros((1, 15)))
+
+
+def test_bad_method_is_named():
+    with pytest.raises(ValueError, match="'method' parameter of LBPTransformer"):
+        LBPTransformer(method="fancy").fit(np.zeros((1, 16)))

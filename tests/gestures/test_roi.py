@@ -1,0 +1,100 @@
+import numpy as np
+import pytest
+
+from handcoach.gestures import ColourEdgeROI, MotionROI, box_iou
+
+import synth
+
+
+def _bg(h=120, w=160, value=90):
+    return np.full((h, w, 3), value, np.uint8)
+
+
+def test_motion_roi_returns_the_box_of_the_largest_moving_blob():
+    roi = MotionROI()
+    roi(_bg())
+    frame = _bg()
+    frame[40:80, 60:90] = (80, 140, 200)   # the hand
+    frame[5:12, 5:12] = (200, 200, 200)    # a smaller mover
+    res = roi(frame)
+    assert res.box == (60, 40, 30, 40)
+    assert 30 * 40 - 8 <= res.area <= 30 * 40  # the elliptical opening rounds the corners
+    assert res.mask[60, 75] == 255 and res.mask[8, 8] == 0
+
+
+def test_motion_roi_ignores_specks_smaller_than_min_area():
+    roi = MotionROI(min_area=0.01)
+    roi(_bg())
+    frame = _bg()
+    frame[50:54, 50:54] = 250
+    assert roi(frame).box is None
+
+
+def test_a_held_hand_stays_foreground_only_where_the_background_is_frozen():
+    frozen, plain = MotionROI(alpha=0.2), MotionROI(alpha=0.2, alpha_foreground=0.2)
+    frozen(_bg()), plain(_bg())
+    hand = _bg()
+    hand[40:80, 60:90] = (80, 140, 200)
+    for _ in range(60):  # two seconds of a still hand at 30 fps
+        held = frozen(hand, freeze=(55, 35, 40, 50))
+        absorbed = plain(hand)
+    assert held.box == (60, 40, 30, 40)
+    assert absorbed.box is None
+
+
+def test_motion_roi_relearns_the_background_when_the_whole_frame_changes():
+    roi = MotionROI()
+    roi(_bg(value=60))
+    assert roi(_bg(value=200)).box is None   # the light switched: not a hand
+    frame = _bg(value=200)
+    frame[40:80, 60:90] = 20
+    assert roi(frame).box == (60, 40, 30, 40)
+
+
+def test_motion_roi_works_on_grey_frames():
+    roi = MotionROI()
+    roi(np.full((120, 160), 90, np.uint8))
+    frame = np.full((120, 160), 90, np.uint8)
+    frame[10:50, 20:40] = 180
+    assert roi(frame).box == (20, 10, 20, 40)
+
+
+@pytest.mark.parametrize("kwargs, name", [({"alpha": 2.0}, "alpha"), ({"close_size": 0}, "close_size"),
+                                          ({"threshold": -1}, "threshold")])
+def test_motion_roi_rejects_bad_parameters_by_name(kwargs, name):
+    with pytest.raises(ValueError, match=f"'{name}' parameter of MotionROI"):
+        MotionROI(**kwargs)
+
+
+def test_colour_edges_keep_moving_edges_and_drop_the_static_background_edges():
+    bg = synth.background((160, 120), seed=3)
+    roi = ColourEdgeROI()
+    roi(bg)
+    frame = bg.copy()
+    box = synth.draw_hand(frame, "neutral", 80, 70, 12)
+    res = roi(frame)
+    assert res.box is not None
+    assert box_iou(res.box, box) > 0.5
+    ys, xs = np.nonzero(res.mask)
+    x, y, w, h = box
+    # background edges right beside the hand change too (Canny's smoothing): allow 8 pixels
+    inside = (xs >= x - 8) & (xs < x + w + 8) & (ys >= y - 8) & (ys < y + h + 8)
+    assert inside.mean() > 0.95  # nothing of the textured background survives
+
+
+def test_colour_edges_see_a_hand_of_another_colour_over_an_edge_of_the_background():
+    bg = _bg()
+    bg[:, 80:] = (90, 90, 200)  # a vertical background edge at x = 80
+    roi = ColourEdgeROI()
+    roi(bg)
+    frame = bg.copy()
+    frame[30:90, 70:90] = (200, 60, 60)  # a blue hand over the edge
+    res = roi(frame)
+    assert res.box is not None and box_iou(res.box, (70, 30, 20, 60)) > 0.8
+
+
+def test_box_iou_of_hand_made_boxes():
+    assert box_iou((0, 0, 10, 10), (0, 0, 10, 10)) == 1.0
+    assert box_iou((0, 0, 10, 10), (5, 0, 10, 10)) == pytest.approx(50 / 150)
+    assert box_iou((0, 0, 10, 10), (20, 20, 5, 5)) == 0.0
+    assert box_iou(None, (0, 0, 1, 1)) == 0.0
