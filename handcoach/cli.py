@@ -10,6 +10,8 @@ from handcoach._version import __version__
 
 # Subcommand modules, in the order ``handcoach --help`` lists them.
 COMMANDS: list[str] = [
+    "demo",
+    "rollout",
     "train-gestures",
     "evaluate-gestures",
 ]

@@ -14,6 +14,7 @@ from gymnasium.envs.registration import register as _register, registry as _regi
 from .cartpole import CartPoleEnv
 from .dribble import DribbleEnv
 from .controllers import CartPoleLQR, DribbleController, reference_controller
+from .rollouts import ENVS, POLICIES, EpisodeResult, make_env, make_policy, rollout
 from .wrappers import CARTPOLE_LEVELS, DRIBBLE_SPEEDS_MM_S, DiscreteActions, make_discrete
 
 CARTPOLE_ID = "handcoach/CartPole-v0"
@@ -48,6 +49,12 @@ __all__ = [
     "DiscreteActions",
     "DribbleController",
     "DribbleEnv",
+    "ENVS",
+    "EpisodeResult",
+    "POLICIES",
+    "make_env",
+    "make_policy",
     "make_discrete",
     "reference_controller",
+    "rollout",
 ]

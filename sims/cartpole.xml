@@ -26,7 +26,8 @@
   </option>
   <visual>
     <global offwidth="640" offheight="480"/>
-    <quality shadowsize="1024"/>
+    <!-- No multisampling: with software OpenGL it costs ~5x the render time. -->
+    <quality offsamples="0"/>
     <headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
   </visual>
   <default>
@@ -43,7 +44,7 @@
     <material name="stop" rgba="0.8 0.1 0.1 1"/>
   </asset>
   <worldbody>
-    <light pos="0 -3 4" dir="0 0.6 -0.8" diffuse="0.5 0.5 0.5"/>
+    <light pos="0 -3 4" dir="0 0.6 -0.8" diffuse="0.5 0.5 0.5" castshadow="false"/>
     <geom name="floor" type="plane" pos="0 0 -0.25" size="6 6 0.1" material="ground"/>
     <!-- The track spans the legal cart positions; red posts mark |x| = 2.4 m. -->
     <geom name="track" type="box" pos="0 0 -0.12" size="2.55 0.03 0.02" material="track"/>

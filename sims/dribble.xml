@@ -21,6 +21,8 @@
   </option>
   <visual>
     <global offwidth="640" offheight="480"/>
+    <!-- No multisampling: with software OpenGL it costs ~5x the render time. -->
+    <quality offsamples="0"/>
     <headlight ambient="0.45 0.45 0.45" diffuse="0.55 0.55 0.55" specular="0.1 0.1 0.1"/>
   </visual>
   <default>
@@ -40,7 +42,7 @@
     <material name="ball" rgba="1 0.5 0.05 1"/>
   </asset>
   <worldbody>
-    <light pos="3 -3 5" dir="0 0.5 -1" diffuse="0.5 0.5 0.5"/>
+    <light pos="3 -3 5" dir="0 0.5 -1" diffuse="0.5 0.5 0.5" castshadow="false"/>
     <!-- Field: 6 m from the start line (x = 0) to the end line (x = 6), marks every metre. -->
     <geom name="field" type="plane" pos="3 0 0" size="4.5 1.5 0.1" material="grass"/>
     <geom name="start_line" class="line" pos="0 0 0.001" size="0.025 1.2 0.001"/>
