@@ -1,0 +1,94 @@
+import csv
+import json
+from types import SimpleNamespace as S
+
+import pytest
+
+from handcoach.datasets import list_clips
+from handcoach.gestures import evaluate, match_segments
+
+
+def seg(start, end, gesture):
+    return S(start=start, end=end, gesture=gesture)
+
+
+FPS = 10.0  # frame i at i / 10 s
+
+
+def test_the_first_emission_of_the_gesture_inside_the_segment_detects_it():
+    lat, fa = match_segments([seg(10, 20, "reward")], [(1.25, "reward")], FPS)
+    assert lat == [pytest.approx(0.25)] and fa == []
+
+
+def test_an_emission_up_to_0_2_s_before_the_start_counts_with_negative_latency():
+    assert match_segments([seg(10, 20, "reward")], [(0.8, "reward")], FPS)[0] == [pytest.approx(-0.2)]
+    lat, fa = match_segments([seg(10, 20, "reward")], [(0.79, "reward")], FPS)
+    assert lat == [None] and fa == [0]
+
+
+def test_an_emission_up_to_0_3_s_after_the_end_counts():
+    assert match_segments([seg(10, 20, "reward")], [(2.3, "reward")], FPS)[0] == [pytest.approx(1.3)]
+    assert match_segments([seg(10, 20, "reward")], [(2.31, "reward")], FPS)[0] == [None]
+
+
+def test_another_gesture_first_inside_the_segment_misses_it():
+    lat, fa = match_segments([seg(10, 20, "reward")], [(1.1, "punishment"), (1.3, "reward")], FPS)
+    assert lat == [None]
+    assert fa == [0]  # the punishment; the late reward is inside a reward window: no false alarm
+
+
+def test_another_gesture_in_the_margin_before_the_start_does_not_count():
+    lat, fa = match_segments([seg(10, 20, "reward")], [(0.9, "punishment"), (1.3, "reward")], FPS)
+    assert lat == [pytest.approx(0.3)] and fa == [0]
+
+
+def test_repeats_inside_the_window_are_not_false_alarms():
+    lat, fa = match_segments([seg(10, 20, "neutral")], [(1.1, "neutral"), (1.5, "neutral"), (1.9, "neutral")], FPS)
+    assert lat == [pytest.approx(0.1)] and fa == []
+
+
+def test_one_emission_serves_one_segment():
+    segs = [seg(10, 20, "positive"), seg(21, 30, "positive")]
+    lat, fa = match_segments(segs, [(2.05, "positive")], FPS)  # in both windows
+    assert lat == [pytest.approx(1.05), None] and fa == []
+
+
+def test_events_with_no_segment_are_false_alarms():
+    lat, fa = match_segments([], [(0.5, "negative"), (3.0, "reward")], FPS)
+    assert lat == [] and fa == [0, 1]
+
+
+def test_evaluate_writes_every_report_file_with_the_metrics(synth_clips, synth_model, tmp_path):
+    clips = list_clips(synth_clips)
+    report = evaluate(synth_model, clips, tmp_path / "r", progress=False, log=lambda *a: None)
+    out = tmp_path / "r"
+    assert {p.name for p in out.iterdir()} == {"events.csv", "report.json", "report.md", "confusion.png"}
+    stored = json.loads((out / "report.json").read_text())
+    assert stored["segments"] == 20 and stored["clips"] == 5
+    assert stored["mean_detection_rate"] == report["mean_detection_rate"]
+    assert len(stored["confusion"]) == 6
+    rows = list(csv.reader(open(out / "events.csv")))
+    assert rows[0] == ["clip", "frame", "t", "gesture", "score"]
+    assert len(rows) - 1 >= 1
+    assert "skin" in stored["conditions"]
+    assert stored["roi_iou_mean"] > 0.5 and stored["fps"] > 0
+    assert "mean detection rate" in (out / "report.md").read_text()
+
+
+def test_a_frame_of_the_wrong_size_names_the_clip_and_writes_nothing(synth_model, tmp_path):
+    import numpy as np
+
+    class Bad:
+        path = tmp_path / "bad.mkv"
+        name = "bad"
+        annotation = None
+        n_frames = 3
+        fps = 30.0
+
+        def frames(self):
+            yield 0, 0.0, np.zeros((120, 160, 3), np.uint8)
+            yield 1, 1 / 30, np.zeros((100, 160, 3), np.uint8)
+
+    with pytest.raises(ValueError, match="bad.mkv.*160x100"):
+        evaluate(synth_model, [Bad()], tmp_path / "r", progress=False, log=lambda *a: None)
+    assert not (tmp_path / "r").exists()

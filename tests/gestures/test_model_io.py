@@ -1,0 +1,79 @@
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from handcoach.gestures import MODEL_VERSION, GestureRecognizer, load_model, save_model
+
+
+def test_a_saved_model_is_written_at_exactly_the_path_and_reloads_identically(synth_model, tmp_path):
+    path = save_model(synth_model, tmp_path / "model")
+    assert path == tmp_path / "model" and path.is_file()
+    assert [p.name for p in tmp_path.iterdir()] == ["model"]  # no suffix added, no temp left
+    m = load_model(path)
+    np.testing.assert_array_equal(m.classifier.coef_, synth_model.classifier.coef_)
+    assert m.config == synth_model.config
+    X = np.random.default_rng(0).random((4, m.descriptor.n_output_features))
+    np.testing.assert_array_equal(m.classifier.predict(X), synth_model.classifier.predict(X))
+
+
+def test_the_model_file_holds_no_pickled_object(synth_model, tmp_path):
+    path = save_model(synth_model, tmp_path / "m.npz")
+    with np.load(path, allow_pickle=False) as z:  # would raise on any object array
+        assert {"header", "coef", "intercept", "classes", "gestures"} <= set(z.files)
+        assert all(z[k].dtype != object for k in z.files)
+
+
+def test_a_file_that_is_not_a_model_gets_a_clear_error(tmp_path):
+    bad = tmp_path / "notes.json"
+    bad.write_text('{"hello": 1}')
+    with pytest.raises(ValueError, match="notes.json: not a handcoach gesture model"):
+        load_model(bad)
+    other = tmp_path / "other.npz"
+    np.savez(other, a=np.zeros(3))
+    with pytest.raises(ValueError, match="other.npz: not a handcoach gesture model"):
+        load_model(other)
+
+
+def test_a_pickled_array_is_refused_not_unpickled(tmp_path):
+    path = tmp_path / "evil.npz"
+    np.savez(path, header=np.array([{"format": "x"}], dtype=object))
+    with pytest.raises(ValueError, match="evil.npz: not a handcoach gesture model"):
+        load_model(path)
+
+
+def test_a_model_of_another_format_version_names_both_versions(synth_model, tmp_path):
+    path = save_model(synth_model, tmp_path / "model")
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(arrays["header"].tobytes())
+    header["version"] = MODEL_VERSION + 1
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    with pytest.raises(ValueError, match=f"version {MODEL_VERSION + 1}.*reads version {MODEL_VERSION}"):
+        load_model(path)
+
+
+def test_a_missing_model_is_file_not_found(tmp_path):
+    with pytest.raises(FileNotFoundError, match="nope"):
+        load_model(tmp_path / "nope")
+
+
+def test_damaged_weights_are_reported(synth_model, tmp_path):
+    path = save_model(synth_model, tmp_path / "model")
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["coef"] = arrays["coef"][:, :5]
+    with zipfile.ZipFile(path, "w") as zf:
+        for k, v in arrays.items():
+            with zf.open(k + ".npy", "w") as fh:
+                np.lib.format.write_array(fh, v)
+    with pytest.raises(ValueError, match="damaged gesture model"):
+        load_model(path)
+
+
+def test_a_recogniser_takes_only_a_model():
+    with pytest.raises(TypeError, match="GestureModel"):
+        GestureRecognizer("model.npz")
