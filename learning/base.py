@@ -388,3 +388,64 @@ def make_learner(name: str, env, **params) -> LearnerBase:
     if "dt" not in params:
         params["dt"] = env_dt(env)
     return cls.from_env(env, **params)
+
+
+# ----------------------------------------------------------------------------- shared helpers
+def check_actions(actions, owner: str) -> np.ndarray:
+    """Discrete action levels as an ``(n, action_dim)`` float array, n >= 2, finite."""
+    try:
+        a = np.asarray(actions, dtype=np.float64)
+    except (TypeError, ValueError):
+        a = np.array([np.nan])
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.ndim != 2 or a.shape[0] < 2 or not np.isfinite(a).all():
+        raise ValueError(
+            f"The 'actions' parameter of {owner} must be an (n, action_dim) array of finite "
+            f"levels with n >= 2. Got {actions!r} instead."
+        )
+    return a
+
+
+def nearest_level(levels: np.ndarray, action: np.ndarray) -> int:
+    """Index of the level closest to ``action`` (a session passes back what `act` returned)."""
+    return int(np.argmin(np.abs(levels - action).sum(axis=1)))
+
+
+def greedy(values: np.ndarray, rng: np.random.Generator) -> int:
+    """argmax with ties broken at random (all-zero initial weights would otherwise always pick
+    level 0, e.g. full force left)."""
+    best = np.flatnonzero(values == values.max())
+    return int(best[0]) if best.size == 1 else int(best[rng.integers(best.size)])
+
+
+def make_rng(seed) -> np.random.Generator:
+    """A Generator from an int, a SeedSequence, or a Generator (used as is)."""
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if isinstance(seed, (np.random.SeedSequence, int, np.integer)) and not isinstance(seed, bool):
+        return np.random.default_rng(seed)
+    raise ValueError(f"A seed must be an int or a numpy SeedSequence. Got {seed!r} instead.")
+
+
+class RandomLearnerMixin:
+    """Seeded randomness that survives save/load: the Generator's state goes into the JSON, so
+    a learner restored from a checkpoint continues with the same random numbers."""
+
+    rng_: np.random.Generator
+
+    def reset_rng(self, seed) -> None:
+        """Replace the Generator (int, SeedSequence or Generator); sessions may reseed per episode."""
+        self.rng_ = make_rng(seed)
+
+    def _rng_state(self) -> dict:
+        return self.rng_.bit_generator.state
+
+    def _set_rng_state(self, state: dict) -> None:
+        if state:
+            name = state.get("bit_generator")
+            if name not in ("PCG64", "PCG64DXSM", "MT19937", "Philox", "SFC64"):
+                raise ValueError(f"unknown bit generator {name!r} in the random state")
+            bg = getattr(np.random, name)()
+            bg.state = state
+            self.rng_ = np.random.Generator(bg)

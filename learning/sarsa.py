@@ -1,0 +1,183 @@
+"""SARSA(lambda): the autonomous baseline, learning from the env's reward alone.
+
+Linear action values on the same RBF features over discrete action levels, eligibility traces
+replacing, epsilon-greedy exploration decaying per episode (Sutton & Barto, ch. 12):
+
+    Q(s, a_i) = w_i . f(s)
+    delta     = r + gamma Q(s', a') - Q(s, a)        (Q(s', .) = 0 when s' is terminal)
+    e        *= gamma lambda;  e_a = max(e_a, f(s))  (replacing traces, generalised to RBFs)
+    w        += alpha delta e
+
+a' is chosen epsilon-greedily in s' *during* the update and is what the next `act(s')` returns,
+so the learner is on-policy as SARSA requires. A time-limit truncation is not termination: the
+session passes ``terminated=False`` and the value of s' is bootstrapped.
+
+epsilon after episode k is ``epsilon * epsilon_decay ** k``.
+
+Defaults (``defaults_for(env)``, used by ``make_learner``):
+
+- dribbling, ref. [18] (Leottau's SARSA(lambda) dribbler): alpha 0.1, gamma 1, lambda 0.9,
+  epsilon 0.2 decaying (0.95 per episode here: ref. [18] gives "decaying" without a rate; 0.95
+  leaves ~0.02 after 50 episodes).
+- cart-pole: alpha 0.1, gamma 0.99 (the +1-per-step return would make gamma 1 values grow
+  with episode length, up to 5,000), lambda 0.9, epsilon 0.1 decaying 0.99 per episode
+  (the paper's SARSA needs ~500 episodes, so exploration should last that long).
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from .base import (
+    LearnerBase, RandomLearnerMixin, check_action, check_actions, check_positive, check_unit,
+    env_discrete_actions, greedy, make_rng, nearest_level,
+)
+from .features import RBFFeatures
+
+__all__ = ["SARSALambda", "sarsa_defaults_for"]
+
+DRIBBLE_DEFAULTS = dict(alpha=0.1, gamma=1.0, lam=0.9, epsilon=0.2, epsilon_decay=0.95)
+CARTPOLE_DEFAULTS = dict(alpha=0.1, gamma=0.99, lam=0.9, epsilon=0.1, epsilon_decay=0.99)
+
+
+def sarsa_defaults_for(env) -> dict:
+    """The documented defaults for a handcoach env (dribbling: ref. [18]; cart-pole: ours)."""
+    env_id = getattr(getattr(env, "spec", None), "id", "") or ""
+    shape = getattr(getattr(env, "observation_space", None), "shape", None)
+    if "Dribble" in env_id or shape == (1,):
+        return dict(DRIBBLE_DEFAULTS)
+    return dict(CARTPOLE_DEFAULTS)
+
+
+class SARSALambda(RandomLearnerMixin, LearnerBase):
+    """Linear SARSA(lambda) with replacing traces over discrete action levels.
+
+    Parameters
+    ----------
+    features : RBFFeatures
+    dt : float
+        Control period (unused by the update; kept so all learners share a constructor shape).
+    actions : (n, action_dim) array-like
+        The continuous action of each level.
+    alpha, gamma, lam : float, default 0.1, 1.0, 0.9
+        Step size, discount, trace decay.
+    epsilon, epsilon_decay : float, default 0.2, 0.95
+        Exploration rate and its per-episode decay factor.
+    seed : int, default 0
+    """
+
+    name = "sarsa"
+    listens_to = None
+
+    def __init__(self, features: RBFFeatures, dt: float, actions, alpha: float = 0.1,
+                 gamma: float = 1.0, lam: float = 0.9, epsilon: float = 0.2,
+                 epsilon_decay: float = 0.95, seed: int = 0):
+        if not isinstance(features, RBFFeatures):
+            raise TypeError(f"The 'features' parameter of SARSALambda must be an RBFFeatures. Got {features!r} instead.")
+        self.features = features
+        self.dt = check_positive(dt, "dt", "SARSALambda")
+        self.actions = check_actions(actions, "SARSALambda")
+        self.alpha = check_positive(alpha, "alpha", "SARSALambda")
+        self.gamma = check_unit(gamma, "gamma", "SARSALambda")
+        self.lam = check_unit(lam, "lam", "SARSALambda")
+        self.epsilon = check_unit(epsilon, "epsilon", "SARSALambda")
+        self.epsilon_decay = check_unit(epsilon_decay, "epsilon_decay", "SARSALambda")
+        self.seed = seed
+        self.rng_ = make_rng(seed)
+        self.n_actions, self.action_dim = self.actions.shape
+        self.w_ = np.zeros((self.n_actions, features.n_features))
+        self.traces_ = np.zeros_like(self.w_)
+        self.episodes_ = 0
+        self._next: tuple[bytes, int] | None = None  # (obs key, a') chosen in the last update
+        self._last: tuple[bytes, int] | None = None  # (obs key, a) returned by the last act
+
+    @classmethod
+    def from_env(cls, env, **params) -> "SARSALambda":
+        if "actions" not in params:
+            params["actions"] = env_discrete_actions(env)
+        for k, v in sarsa_defaults_for(env).items():
+            params.setdefault(k, v)
+        return cls(**params)
+
+    def get_params(self) -> dict:
+        return {"features": self.features, "dt": self.dt, "actions": self.actions.tolist(),
+                "alpha": self.alpha, "gamma": self.gamma, "lam": self.lam,
+                "epsilon": self.epsilon, "epsilon_decay": self.epsilon_decay, "seed": self.seed}
+
+    @property
+    def epsilon_now(self) -> float:
+        """Exploration rate of the current episode."""
+        return self.epsilon * self.epsilon_decay ** self.episodes_
+
+    # ------------------------------------------------------------------ acting
+    def _choose(self, f: np.ndarray) -> int:
+        if self.rng_.random() < self.epsilon_now:
+            return int(self.rng_.integers(self.n_actions))
+        return greedy(self.w_ @ f, self.rng_)
+
+    def values(self, obs) -> np.ndarray:
+        """Q(s, a_i) for every level."""
+        return self.w_ @ self.features(np.asarray(obs, dtype=np.float64).reshape(-1))
+
+    def act(self, obs) -> np.ndarray:
+        """The epsilon-greedy level's action (the a' picked by the last update, if for ``obs``)."""
+        x = np.asarray(obs, dtype=np.float64).reshape(-1)
+        key = x.tobytes()
+        if self._next is not None and self._next[0] == key:
+            i = self._next[1]
+        else:
+            i = self._choose(self.features(x))
+        self._next = None
+        self._last = (key, i)
+        return self.actions[i].copy()
+
+    # ------------------------------------------------------------------ learning
+    def update(self, obs, action, reward: float, feedback: Sequence = (), next_obs=None,
+               terminated: bool = False, t: float = 0.0) -> None:
+        """One SARSA(lambda) step; ``feedback`` is ignored (autonomous learner)."""
+        x = np.asarray(obs, dtype=np.float64).reshape(-1)
+        f = self.features(x)
+        a = check_action(action, self.action_dim, "SARSALambda")
+        r = float(reward)
+        if not math.isfinite(r):
+            raise ValueError(f"SARSALambda: the reward must be finite. Got {reward!r}.")
+        key = x.tobytes()
+        if self._last is not None and self._last[0] == key and np.array_equal(self.actions[self._last[1]], a):
+            i = self._last[1]
+        else:
+            i = nearest_level(self.actions, a)
+        q = float(self.w_[i] @ f)
+        self.traces_ *= self.gamma * self.lam
+        np.maximum(self.traces_[i], f, out=self.traces_[i])
+        if terminated or next_obs is None:
+            target = r
+            self._next = None
+        else:
+            x2 = np.asarray(next_obs, dtype=np.float64).reshape(-1)
+            f2 = self.features(x2)
+            j = self._choose(f2)
+            target = r + self.gamma * float(self.w_[j] @ f2)
+            self._next = (x2.tobytes(), j)
+        self.w_ += (self.alpha * (target - q)) * self.traces_
+
+    def end_episode(self) -> None:
+        """Clear the traces and decay epsilon."""
+        self.traces_.fill(0.0)
+        self._next = self._last = None
+        self.episodes_ += 1
+
+    # ------------------------------------------------------------------ persistence
+    def _arrays(self) -> dict:
+        return {"w": self.w_}
+
+    def _set_arrays(self, arrays: dict) -> None:
+        self.w_[...] = arrays["w"]
+
+    def _state(self) -> dict:
+        return {"episodes": self.episodes_, "rng": self._rng_state()}
+
+    def _set_state(self, state: dict) -> None:
+        self.episodes_ = int(state.get("episodes", 0))
+        self._set_rng_state(state.get("rng"))

@@ -1,0 +1,95 @@
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+from handcoach.learning import RBFFeatures, SARSALambda, make_learner
+
+
+def one_hot_sarsa(**kw):
+    rbf = RBFFeatures([[0.0, 1.0]], sigmas=0.01)
+    kw.setdefault("epsilon", 0.0)
+    return SARSALambda(rbf, dt=0.1, actions=[-1.0, 1.0], **kw)
+
+
+def test_update_by_hand_with_replacing_traces():
+    sa = one_hot_sarsa(alpha=0.5, gamma=0.9, lam=0.5)
+    s0, s1 = np.array([0.0]), np.array([1.0])
+    sa.w_[:] = [[0.0, 0.0], [0.0, 2.0]]  # Q(s1, +1) = 2 -> a' = +1 greedily
+    sa.update(s0, np.array([1.0]), 1.0, [], s1, False, 0.0)
+    # delta = 1 + 0.9 * 2 - 0 = 2.8; e = [[0, 0], [1, 0]]; w += 0.5 * 2.8 * e.
+    np.testing.assert_allclose(sa.w_, [[0.0, 0.0], [1.4, 2.0]])
+    np.testing.assert_allclose(sa.act(s1), [1.0])  # the a' chosen in the update
+    sa.update(s1, np.array([1.0]), 0.0, [], None, True, 0.1)
+    # e = 0.45 [[0,0],[1,0]] then max with f(s1) in row 1 -> [[0,0],[0.45,1]];
+    # delta = 0 - 2 = -2; w += 0.5 * -2 * e.
+    np.testing.assert_allclose(sa.traces_, [[0.0, 0.0], [0.45, 1.0]])
+    np.testing.assert_allclose(sa.w_, [[0.0, 0.0], [1.4 - 0.45, 1.0]])
+    sa.end_episode()
+    assert not sa.traces_.any() and sa.episodes_ == 1
+
+
+def test_replacing_not_accumulating():
+    sa = one_hot_sarsa(alpha=1e-9, gamma=1.0, lam=1.0)
+    s0 = np.array([0.0])
+    for _ in range(3):
+        sa.update(s0, np.array([-1.0]), 0.0, [], s0, False, 0.0)
+    np.testing.assert_allclose(sa.traces_, [[1.0, 0.0], [0.0, 0.0]])
+
+
+def test_epsilon_decays_per_episode_and_is_seeded():
+    sa = one_hot_sarsa(epsilon=0.2, epsilon_decay=0.5, seed=3)
+    sa.end_episode()
+    sa.end_episode()
+    assert sa.epsilon_now == pytest.approx(0.05)
+    a = [one_hot_sarsa(epsilon=1.0, seed=4).act(np.array([0.0]))[0] for _ in range(2)]
+    assert a[0] == a[1]
+
+
+def test_learns_a_two_state_chain():
+    # s0 --(+1)--> s1 --(+1)--> end with reward 1; (-1) ends at once with reward 0.
+    sa = one_hot_sarsa(alpha=0.3, gamma=1.0, lam=0.9, epsilon=0.3, epsilon_decay=0.97, seed=0)
+    s0, s1 = np.array([0.0]), np.array([1.0])
+    for ep in range(100):
+        a = sa.act(s0)
+        if a[0] < 0:
+            sa.update(s0, a, 0.0, [], None, True, 0.0)
+        else:
+            sa.update(s0, a, 0.0, [], s1, False, 0.0)
+            a1 = sa.act(s1)
+            sa.update(s1, a1, 1.0 if a1[0] > 0 else 0.0, [], None, True, 0.1)
+        sa.end_episode()
+    assert sa.values(s0).argmax() == 1 and sa.values(s1).argmax() == 1
+    assert sa.values(s1)[1] == pytest.approx(1.0, abs=0.05)
+
+
+def test_nan_reward_and_action_raise():
+    sa = one_hot_sarsa()
+    with pytest.raises(ValueError, match="reward"):
+        sa.update(np.array([0.0]), np.array([1.0]), float("nan"), [], None, True, 0.0)
+    with pytest.raises(ValueError, match="NaN"):
+        sa.act(np.array([np.nan]))
+
+
+def test_make_learner_defaults_follow_the_env():
+    levels = np.array([[-1.0], [1.0]])
+    drib = SimpleNamespace(spec=None, unwrapped=SimpleNamespace(dt=0.2), actions=levels,
+                           observation_space=spaces.Box(0, 3, (1,), np.float64))
+    cart = SimpleNamespace(spec=None, unwrapped=SimpleNamespace(dt=0.02), actions=levels,
+                           observation_space=spaces.Box(-np.inf, np.inf, (4,), np.float64))
+    d, c = make_learner("sarsa", drib), make_learner("sarsa", cart)
+    assert (d.alpha, d.gamma, d.lam, d.epsilon) == (0.1, 1.0, 0.9, 0.2)
+    assert (c.alpha, c.gamma, c.lam, c.epsilon) == (0.1, 0.99, 0.9, 0.1)
+    assert make_learner("sarsa", drib, gamma=0.5).gamma == 0.5
+
+
+def test_save_load_round_trip(tmp_path):
+    sa = one_hot_sarsa(epsilon=0.5, seed=2)
+    sa.w_[:] = [[0.1, 0.2], [0.3, 0.4]]
+    sa.end_episode()
+    sa.save(tmp_path / "s")
+    back = SARSALambda.load(tmp_path / "s")
+    np.testing.assert_array_equal(back.w_, sa.w_)
+    assert back.episodes_ == 1
+    assert [sa.act(np.array([0.0]))[0] for _ in range(8)] == [back.act(np.array([0.0]))[0] for _ in range(8)]
