@@ -1,0 +1,43 @@
+import json
+
+from handcoach.cli import main
+
+
+def test_train_then_evaluate_from_the_command_line(synth_clips, tmp_path, capsys):
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "cross-validation (2 folds grouped by clip)" in out and "chosen: C=" in out
+    assert model.is_file()
+    report = tmp_path / "report"
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(report), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "mean detection rate" in out and "false alarms" in out and "frames/s" in out
+    assert json.loads((report / "report.json").read_text())["clips"] == 5
+
+
+def test_an_empty_clip_folder_is_a_one_line_error(tmp_path, capsys):
+    (tmp_path / "clips").mkdir()
+    assert main(["train-gestures", str(tmp_path / "clips"), "-o", str(tmp_path / "m")]) == 2
+    err = capsys.readouterr().err
+    assert "train-gestures: error:" in err and "no clips" in err
+    assert not (tmp_path / "m").exists()
+
+
+def test_evaluating_with_a_file_that_is_not_a_model_names_it(synth_clips, tmp_path, capsys):
+    junk = tmp_path / "junk.bin"
+    junk.write_bytes(b"\x00\x01 not a model")
+    assert main(["evaluate-gestures", str(junk), str(synth_clips), "--report", str(tmp_path / "r")]) == 2
+    assert "junk.bin: not a handcoach gesture model" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_corrupt_video_in_the_folder_is_named(synth_clips, tmp_path, capsys):
+    import shutil
+
+    folder = tmp_path / "clips"
+    shutil.copytree(synth_clips, folder)
+    (folder / "c1.mkv").write_bytes(b"garbage")
+    assert main(["train-gestures", str(folder), "-o", str(tmp_path / "m")]) == 2
+    assert "c1.mkv" in capsys.readouterr().err
+    assert not (tmp_path / "m").exists()

@@ -1,0 +1,86 @@
+import cv2
+import numpy as np
+import pytest
+
+from handcoach.datasets import list_clips
+from handcoach.gestures import GestureRecognizer, HandFinder, RecognizerConfig, box_iou, iter_capture
+
+import synth
+
+
+def _track(frames, finder=None):
+    finder = finder or HandFinder()
+    return [finder(f, i / 30) for i, f in enumerate(frames)]
+
+
+def test_the_hand_is_tracked_while_it_is_held_still():
+    frames, boxes, (start, end) = synth.stream("neutral", size=(160, 120), n_hold=40)
+    obs = _track(frames + [frames[0]] * 10)  # ten frames after the hand has left
+    ious = [box_iou(o.box, b) for o, b in zip(obs[start:end], boxes[start:end])]
+    assert min(ious) > 0.8  # a still hand is not absorbed into the background
+    assert obs[-1].box is None  # and the track ends when it has left
+
+
+def test_boxes_are_in_frame_pixels_whatever_the_working_resolution():
+    frames, boxes, (start, end) = synth.stream("positive", size=(640, 480))
+    obs = _track(frames, HandFinder(RecognizerConfig(working_width=160)))
+    assert np.mean([box_iou(o.box, b) for o, b in zip(obs[start:end], boxes[start:end])]) > 0.8
+
+
+def test_grey_frames_are_tracked_like_colour_ones():
+    frames, boxes, (start, end) = synth.stream("reward", size=(160, 120))
+    grey = [cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames]
+    obs = _track(grey)
+    assert np.mean([box_iou(o.box, b) for o, b in zip(obs[start:end], boxes[start:end])]) > 0.8
+
+
+def test_the_window_is_square_normalised_and_blanks_the_background():
+    frames, boxes, (start, end) = synth.stream("neutral", size=(160, 120))
+    obs = _track(frames)[start + 5]
+    assert obs.window.shape == (48, 48) and obs.window.dtype == np.uint8
+    assert 0.1 < (obs.window > 0).mean() < 0.9
+
+
+def test_a_frame_of_another_size_mid_stream_is_an_error():
+    finder = HandFinder()
+    finder(np.zeros((120, 160, 3), np.uint8), 0.0)
+    with pytest.raises(ValueError, match="frame of size 320x240 in a stream of 160x120"):
+        finder(np.zeros((240, 320, 3), np.uint8), 0.1)
+    finder.reset()
+    finder(np.zeros((240, 320, 3), np.uint8), 0.2)  # a new stream may have another size
+
+
+def test_frames_that_are_not_images_are_refused():
+    with pytest.raises(ValueError, match="uint8"):
+        HandFinder()(np.zeros((120, 160, 3)), 0.0)
+    with pytest.raises(TypeError, match="numpy array"):
+        HandFinder()("frame.png", 0.0)
+
+
+def test_the_recogniser_emits_the_held_gestures_of_a_clip(synth_clips, synth_model):
+    clip = list_clips(synth_clips)[0]
+    rec = GestureRecognizer(synth_model)
+    events = [ev for i, t, f in clip.frames() for ev in rec.process(f, t)]
+    held = [s.gesture for s in clip.annotation.segments]
+    assert [e.gesture for e in events] == held
+    starts = [s.start / clip.fps for s in clip.annotation.segments]
+    assert all(abs(e.t - s) < 0.5 for e, s in zip(events, starts))
+
+
+def test_nothing_is_emitted_on_a_clip_without_a_hand(synth_clips, synth_model):
+    clip = [c for c in list_clips(synth_clips) if c.name == "empty"][0]
+    rec = GestureRecognizer(synth_model)
+    assert [ev for i, t, f in clip.frames() for ev in rec.process(f, t)] == []
+    assert rec.current_hold is None
+
+
+def test_iter_capture_reads_a_video_file_with_its_timestamps(synth_clips):
+    cap = cv2.VideoCapture(str(synth_clips / "c0.mkv"))
+    ts = [t for t, _ in iter_capture(cap)]
+    cap.release()
+    assert len(ts) > 10 and all(b > a for a, b in zip(ts, ts[1:]))
+
+
+def test_iter_capture_refuses_a_capture_that_did_not_open(tmp_path):
+    with pytest.raises(ValueError, match="not open"):
+        next(iter_capture(cv2.VideoCapture(str(tmp_path / "missing.mkv"))))
