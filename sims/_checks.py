@@ -12,6 +12,15 @@ def check_action(env_name: str, action) -> tuple[float, bool]:
     Raises ``ValueError`` naming the env and the value for NaN, inf, non-numbers and any
     shape other than (1,). Kept lean: it runs on every step.
     """
+    if type(action) is np.ndarray and action.shape == (1,) and action.dtype.kind == "f":
+        u = action.item()                       # fast path: the usual float32 (1,) array
+        if u > 1.0 or u < -1.0 or u != u or math.isinf(u):
+            return _check_slow(env_name, action)
+        return u, False
+    return _check_slow(env_name, action)
+
+
+def _check_slow(env_name: str, action) -> tuple[float, bool]:
     try:
         a = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError):

@@ -128,7 +128,7 @@ class CartPoleEnv(gym.Env):
         data = self.data
         data.ctrl[0] = u
         mujoco.mj_step(self.model, data, self._n_substeps)
-        x, theta = data.qpos
+        x, theta = data.qpos.tolist()
         terminated = bool(x < -X_THRESHOLD or x > X_THRESHOLD or abs(theta) > self._fail_angle)
         info = {"clipped": clipped, "clipped_steps": self._clipped_steps, "force_n": MAX_FORCE * u}
         return self._obs(), 1.0, terminated, False, info
@@ -147,5 +147,6 @@ class CartPoleEnv(gym.Env):
             self._renderer = None
 
     def _obs(self) -> np.ndarray:
-        qpos, qvel = self.data.qpos, self.data.qvel
-        return np.array((qpos[0], qvel[0], qpos[1], qvel[1]))
+        x, theta = self.data.qpos.tolist()
+        x_dot, theta_dot = self.data.qvel.tolist()
+        return np.array((x, x_dot, theta, theta_dot))
