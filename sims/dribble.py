@@ -46,8 +46,9 @@ class DribbleEnv(gym.Env):
     30 mm/s per step and is clipped to [20, 100] mm/s (ref. [18] clips it so; the robot never
     stands still), multiplicative walking-speed noise. Where ref. [18] pushes the ball at 10 x
     the robot's speed once it is within 100 mm, here a push happens when the toe of a swinging
-    foot reaches the ball, which leaves at ``2 x`` the foot's speed (times seeded noise) —
-    typically 4-5 x the walking speed, depending on the phase of the swing.
+    foot reaches the ball, which leaves at 1.5 x the foot's speed (times seeded noise): a
+    swinging foot moves at up to pi x the walking speed, so a push sends the ball at about
+    3-5 x the walking speed, depending on the phase of the swing at contact.
 
     ## Action Space
     ``Box(-1, 1, (1,), float32)``: the speed command ``50 * (a + 1)`` mm/s (0..100). The walk
@@ -76,16 +77,17 @@ class DribbleEnv(gym.Env):
     and ref. [18]'s code, whose reward this is, logs ``total_reward / steps`` per episode.
     This env's return (Gymnasium's sum of rewards) is ``info["episode_return"]``; the paper's
     unit is ``info["mean_reward_per_step"]`` (both are on every step's info, final at the
-    last). The approach to the ball (rho starts at 1,000 mm, about -600 per step for ~7 s)
-    pulls the mean down; a mean near 105 is what walking ~60 mm/s in possession for the rest
-    of the field gives.
+    last). The approach to the ball (rho starts at 1,000 mm: about -600 per step for ~7 s)
+    pulls the mean down. For scale, over seeds 0-9: the reference controller (~60 mm/s in
+    possession) 117 per step (return ~57,000 over ~490 steps), a constant 50 mm/s 70, random
+    actions -29; the paper's COACH 104.8, TAMER 96.2 and SARSA 91.6 sit in between.
 
     ## Starting State
     Robot at x = 0 walking 20 mm/s, ball at rest 1 m ahead, the gait at a random phase.
 
     ## Episode End
     Terminated when the robot passes x = 6 m. The ball cannot get behind the robot (feet only
-    push it forward) nor be lost (it stops within ~1 m of a push), so there is no lost-ball
+    push it forward) nor be lost (it stops within ~1.5 m of a push), so there is no lost-ball
     ending; since the robot walks >= 20 mm/s it crosses within 1,500 steps. ``gym.make``
     adds a 2,000-step ``TimeLimit`` as a safety cap that a valid episode never reaches.
 
