@@ -72,13 +72,14 @@ def rollout(
     seed: int = 0,
     video: str | Path | None = None,
     on_episode: Callable[[EpisodeResult], None] | None = None,
+    progress: bool = False,
 ) -> list[EpisodeResult]:
     """Run ``episodes`` episodes; episode i (0-based) is reset with ``seed + i``.
 
     So episode 3 of ``seed=0`` is episode 1 of ``seed=2``. With ``video`` (``.mp4``: mp4v,
     ``.mkv``: lossless FFV1) every step's rendered frame is written at the env's
     ``render_fps``; the env must have ``render_mode="rgb_array"``. ``on_episode`` is called
-    after each episode (to print as it goes).
+    after each episode (to print as it goes); ``progress`` shows a tqdm bar per episode.
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an int >= 1. Got {episodes!r} instead.")
@@ -90,14 +91,19 @@ def rollout(
             if writer is not None:
                 _write(writer, env)
             steps, ret = 0, 0.0
+            bar = _progress_bar(env, i, episodes) if progress else None
             while True:
                 obs, reward, terminated, truncated, _ = env.step(policy(obs))
                 steps += 1
                 ret += float(reward)
                 if writer is not None:
                     _write(writer, env)
+                if bar is not None:
+                    bar.update()
                 if terminated or truncated:
                     break
+            if bar is not None:
+                bar.close()
             result = EpisodeResult(i + 1, seed + i, steps, ret, bool(terminated), bool(truncated))
             results.append(result)
             if on_episode is not None:
@@ -106,6 +112,13 @@ def rollout(
         if writer is not None:
             writer.release()
     return results
+
+
+def _progress_bar(env, i, episodes):
+    from tqdm import tqdm
+
+    cap = env.spec.max_episode_steps if env.spec is not None else None
+    return tqdm(total=cap, desc=f"episode {i + 1}/{episodes}", unit="step", leave=False)
 
 
 def _open_video(path, env):

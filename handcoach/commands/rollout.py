@@ -12,8 +12,9 @@ Run N episodes of a policy on one of the two MuJoCo problems and print one line 
 Table 1 AP) and a summary. Episode i is reset with seed S + i - 1, so any episode can be
 rerun alone. Policies: reference (cart-pole LQR / dribbling speed ramp, the simulated
 teachers' "right action"), random (uniform in [-1, 1]) and zero (action 0: no force; 50 mm/s).
---video writes every rendered step (.mp4: mp4v, .mkv: lossless FFV1); rendering is software
-OpenGL here, tens of ms a frame, so use --max-steps for short cart-pole videos.
+--video writes every rendered step (.mp4: mp4v, .mkv: lossless FFV1) at the env's real-time
+rate (50 / 5 fps), with a progress bar; offscreen rendering costs ~10 ms a frame with software
+OpenGL, so a full 5,000-step cart-pole video takes about a minute (--max-steps shortens it).
 
 example:
   handcoach rollout --env cartpole --policy reference --episodes 3 --seed 0
@@ -48,7 +49,8 @@ def run(args) -> int:
     env = make_env(args.env, render=args.video is not None, max_steps=args.max_steps)
     policy = make_policy(args.policy, env, seed=args.seed)
     results = rollout(env, policy, episodes=args.episodes, seed=args.seed, video=args.video,
-                      on_episode=lambda r: print(episode_line(r, args.env), flush=True))
+                      on_episode=lambda r: print(episode_line(r, args.env), flush=True),
+                      progress=args.video is not None)
     env.close()
     print(summary_line(results, args.env, args.policy, args.seed))
     if args.video is not None:
