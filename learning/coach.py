@@ -99,6 +99,7 @@ class COACH(LearnerBase):
         # Features of the last obs seen by act(), reused by update() for the same obs.
         self._last_key: bytes | None = None
         self._last_f: np.ndarray | None = None
+        self._last_action: np.ndarray | None = None
         self._low_list, self._high_list = low.tolist(), high.tolist()
         self._tmp = np.empty(n)
 
@@ -144,7 +145,9 @@ class COACH(LearnerBase):
                 p[i] = lo
             elif p[i] > hi:
                 p[i] = hi
-        return np.array(p)
+        a = np.array(p)
+        self._last_action = a
+        return a
 
     def human_model(self, obs) -> np.ndarray:
         """H(s) = v . f(s), the advice the teacher is expected to give in ``obs`` (eq. 4)."""
@@ -159,7 +162,7 @@ class COACH(LearnerBase):
         advice alone); a NaN action still raises, as it means a broken session.
         """
         f = self._features(obs)
-        if action is not None:
+        if action is not None and action is not self._last_action:  # ours: already clean
             a = np.asarray(action, dtype=np.float64)
             if a.size != self.action_dim or not math.isfinite(float(a.sum())):
                 check_action(action, self.action_dim, "COACH")

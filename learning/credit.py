@@ -196,58 +196,60 @@ class CreditAssigner:
 
     # ------------------------------------------------------------------ history
     def _alloc(self, n: int) -> None:
-        cap = self.capacity
         self.n_features = n
-        self._buf = np.zeros((2 * cap, n))
-        self._times = np.full(2 * cap, -np.inf)
-        self._durs = np.full(2 * cap, self.dt)
-        self._tags = np.zeros(2 * cap, dtype=np.int64)
+        self._buf = np.zeros((2 * self.capacity, n))
         self._alloc_done = True
 
     def clear(self) -> None:
         """Forget the history (call at the end of an episode)."""
+        cap = self.capacity
         self._pos = 0
         self._count = 0
         self._regular = 0  # how many of the newest steps are evenly spaced by dt, duration dt
         self._t_last = -math.inf
+        # Per-step scalars in ring order (not doubled): Python lists are the cheapest to write.
+        self._times = [-math.inf] * cap
+        self._durs = [self.dt] * cap
+        self._tags = [0] * cap
         if self._alloc_done:
             self._buf.fill(0.0)
-            self._times.fill(-np.inf)
-            self._durs.fill(self.dt)
-            self._tags.fill(0)
 
     def __len__(self) -> int:
         return self._count
 
     def record(self, t: float, features: np.ndarray, tag: int = 0, dt: float | None = None) -> None:
         """Remember that the step starting at ``t`` (lasting ``dt``, default the ctor's) had
-        ``features``; ``tag`` is an int kept with it (TAMER/ACTAMER: the action index)."""
+        ``features``; ``tag`` is an int kept with it (TAMER: the action index)."""
         if not self._alloc_done:
             self._alloc(int(np.shape(features)[0]))
         t = float(t)
         dur = self.dt if dt is None else float(dt)
         cap, p = self.capacity, self._pos
-        self._buf[p] = features
-        self._buf[p + cap] = features
-        self._times[p] = self._times[p + cap] = t
-        self._durs[p] = self._durs[p + cap] = dur
-        self._tags[p] = self._tags[p + cap] = tag
-        self._pos = (p + 1) % cap
+        buf = self._buf
+        buf[p] = features
+        buf[p + cap] = features
+        self._times[p] = t
+        self._durs[p] = dur
+        self._tags[p] = tag
+        self._pos = p + 1 if p + 1 < cap else 0
         if self._count < cap:
             self._count += 1
-        tol = 1e-6 * self.dt
-        if dur == self.dt and abs(t - self._t_last - self.dt) <= tol and self._regular > 0:
+        if dur == self.dt and self._regular > 0 and abs(t - self._t_last - self.dt) <= 1e-6 * self.dt:
             self._regular += 1
         else:
             self._regular = 1 if dur == self.dt else 0
         self._t_last = t
 
     # ------------------------------------------------------------------ credit
-    def _window(self):
-        """The newest ``capacity`` slots, oldest first (empty slots hold zeros and t=-inf)."""
+    def _window(self) -> slice:
+        """The newest ``capacity`` rows of the doubled buffer, oldest first (empty rows are 0)."""
         a = self._pos
-        b = a + self.capacity
-        return slice(a, b)
+        return slice(a, a + self.capacity)
+
+    def _ordered(self, values: list) -> list:
+        """A ring-ordered list in window order, oldest first."""
+        p = self._pos
+        return values[p:] + values[:p]
 
     def _profile(self, phase: float) -> tuple[int, int, np.ndarray]:
         """Weights by window position for regular steps, when ``t_f - t_newest == phase``;
@@ -278,14 +280,13 @@ class CreditAssigner:
             The steps' start times.
         tags : (n,) int array
         """
-        n = self._count
-        w = self._window()
-        times = self._times[w][self.capacity - n:]
-        durs = self._durs[w][self.capacity - n:]
-        tags = self._tags[w][self.capacity - n:]
+        n, cap = self._count, self.capacity
+        times = np.array(self._ordered(self._times)[cap - n:], dtype=np.float64)
+        durs = np.array(self._ordered(self._durs)[cap - n:], dtype=np.float64)
+        tags = np.array(self._ordered(self._tags)[cap - n:], dtype=np.int64)
         lag = float(t_f) - times
         c = self.delay.cdf(lag) - self.delay.cdf(lag - durs)
-        return c, times.copy(), tags.copy()
+        return c, times, tags
 
     def mass(self, t_f: float) -> float:
         """Total credit a feedback at ``t_f`` gives the stored steps (1 when fully covered)."""
@@ -307,9 +308,8 @@ class CreditAssigner:
         out = np.zeros((n_tags, self.n_features or 0))
         if self._count == 0:
             return out
-        w = self._window()
         c, _, tags = self.weights(t_f)
-        rows = self._buf[w][self.capacity - self._count:]
+        rows = self._buf[self._window()][self.capacity - self._count:]
         np.add.at(out, tags, c[:, None] * rows)
         return out
 
@@ -321,11 +321,10 @@ class CreditAssigner:
             j0, j1, c = self._profile(float(t_f) - self._t_last)
             # Empty slots (fewer than cap steps stored) are zero rows: they add nothing.
             return self._buf[a + j0: a + j1], c
-        w = slice(a, a + cap)
-        lag = float(t_f) - self._times[w]
-        c = self.delay.cdf(lag) - self.delay.cdf(lag - self._durs[w])
-        c[np.isnan(c)] = 0.0  # lag inf - inf on never-written slots
-        return self._buf[w], c
+        lag = float(t_f) - np.array(self._ordered(self._times), dtype=np.float64)
+        c = self.delay.cdf(lag) - self.delay.cdf(lag - np.array(self._ordered(self._durs), dtype=np.float64))
+        c[np.isnan(c)] = 0.0  # inf - inf: never-written slots when t_f is infinite
+        return self._buf[a: a + cap], c
 
     def to_dict(self) -> dict:
         return {"type": "CreditAssigner", "delay": self.delay.to_dict(), "dt": self.dt, "slack": self.slack}

@@ -110,7 +110,18 @@ class RBFFeatures:
         self._ones = np.ones(k)
         self._lo = np.array([c.min() - _CLIP_SIGMAS * s.max() for c, s in zip(centres, widths)])
         self._hi = np.array([c.max() + _CLIP_SIGMAS * s.max() for c, s in zip(centres, widths)])
-        self._lo_list, self._hi_list = self._lo.tolist(), self._hi.tolist()
+        # The fast path's domain: within 10 sigmas of the grid nothing underflows (exp(-50) per
+        # dimension at worst; the product of the sums is checked too).
+        self._lo_fast = [c.min() - 10.0 * s.min() for c, s in zip(centres, widths)]
+        self._hi_fast = [c.max() + 10.0 * s.min() for c, s in zip(centres, widths)]
+        # Preallocated buffers and views for `_outer_fast` (which is why one RBFFeatures must
+        # not be called from two threads at once; make one per thread).
+        self._buf = np.empty((n_dims, k))
+        self._pairs = []
+        for i in range(0, n_dims - 1, 2):
+            out = np.empty((k, k))
+            self._pairs.append((out, self._buf[i, :, None], self._buf[i + 1]))
+        self._pair_flat = [out.reshape(-1) for out, _, _ in self._pairs]
 
     # ------------------------------------------------------------------ computing
     def __call__(self, obs) -> np.ndarray:
@@ -149,49 +160,54 @@ class RBFFeatures:
         return m
 
     def _one(self, x: np.ndarray) -> np.ndarray:
-        # Hot path (once per control step, ~10 numpy calls): plain exponentials in place, the
-        # normalisation folded into one scalar. Only when a dimension's memberships underflow
-        # (far off the grid), the input is not finite, or the grid is ragged does it take the
-        # shifted, clipped path of `memberships`.
-        inside = not self._ragged
-        if inside:
-            for v, lo, hi in zip(x.tolist(), self._lo_list, self._hi_list):
+        # Hot path (once per control step, ~10 numpy calls into preallocated buffers): plain
+        # exponentials, the normalisation folded into one scalar on the smallest factor. Only
+        # when the state is far off the grid (a dimension's memberships could underflow), not
+        # finite, or the grid is ragged does it take the shifted, clipped path of `memberships`.
+        if not self._ragged:
+            for v, lo, hi in zip(x.tolist(), self._lo_fast, self._hi_fast):
                 if not lo <= v <= hi:  # also False for NaN
-                    inside = False
                     break
-        if inside:
-            z = x[:, None] - self._c
-            z *= self._inv_s_half
-            z *= z
-            np.negative(z, out=z)
-            np.exp(z, out=z)
-            sums = (z @ self._ones).tolist()
-            if min(sums) >= 1e-200:  # False for NaN too
+            else:
+                buf = self._buf
+                np.subtract(x[:, None], self._c, out=buf)
+                np.multiply(buf, self._inv_s_half, out=buf)
+                np.multiply(buf, buf, out=buf)
+                np.negative(buf, out=buf)
+                np.exp(buf, out=buf)
+                sums = (buf @ self._ones).tolist()
                 scale = 1.0
                 for v in sums:
                     scale *= v
-                return self._outer(z, 1.0 / scale)
+                if scale >= 1e-250:
+                    return self._outer_fast(1.0 / scale)
         if np.isnan(x).any():
             raise ValueError(f"RBFFeatures: the observation contains NaN: {x.tolist()}.")
-        return self._outer(self.memberships(x), 1.0)
+        return self._outer(self.memberships(x))
 
-    def _outer(self, m: np.ndarray, scale: float) -> np.ndarray:
-        shape = self.shape
-        d = self.n_dims
-        if d == 1:
-            return m[0, : shape[0]] * scale
-        # Pairwise products keep the number of numpy calls low for the 4-D cart-pole grid.
-        parts = []
-        for i in range(0, d - 1, 2):
-            parts.append((m[i, : shape[i], None] * m[i + 1, : shape[i + 1]]).reshape(-1))
-        if d % 2:
-            parts.append(m[d - 1, : shape[d - 1]])
-        f = parts[0]
-        for p in parts[1:]:
-            f = (f[:, None] * p).reshape(-1)
-        if scale != 1.0:
-            f *= scale
+    def _outer_fast(self, scale: float) -> np.ndarray:
+        """Outer product of the rows of ``self._buf`` times ``scale``, as a fresh vector."""
+        if self.n_dims == 1:
+            return self._buf[0] * scale
+        pairs = self._pairs
+        for out, a, b in pairs:
+            np.multiply(a, b, out=out)
+        first = pairs[0][0]
+        np.multiply(first, scale, out=first)
+        f = self._pair_flat[0]
+        for g in self._pair_flat[1:]:
+            f = np.multiply(f.reshape(-1, 1), g).reshape(-1)
+        if self.n_dims % 2:
+            f = np.multiply(f.reshape(-1, 1), self._buf[-1]).reshape(-1)
+        if len(self._pair_flat) == 1 and self.n_dims == 2:
+            return f.copy()  # f is still the preallocated buffer
         return f
+
+    def _outer(self, m: np.ndarray) -> np.ndarray:
+        f = m[0, : self.shape[0]]
+        for d in range(1, self.n_dims):
+            f = np.multiply.outer(f, m[d, : self.shape[d]]).reshape(-1)
+        return f.copy() if self.n_dims == 1 else f
 
     def _batch(self, x: np.ndarray) -> np.ndarray:
         x = np.minimum(np.maximum(x, self._lo), self._hi)

@@ -98,3 +98,15 @@ def test_bad_parameters_raise(centres, sigmas):
 def test_round_trips_through_dict():
     rbf = cartpole_features()
     assert RBFFeatures.from_dict(rbf.to_dict()) == rbf
+
+
+@pytest.mark.parametrize("shape", [(3,), (4, 5), (3, 4, 2), (4, 4, 4, 4), (2, 3, 2, 3, 2)])
+def test_fast_path_equals_the_shifted_path_near_and_far_and_never_aliases(shape):
+    rbf = RBFFeatures([np.linspace(-1, 1, k) for k in shape], 0.5)
+    rng = np.random.default_rng(0)
+    for scale in (0.5, 3.0, 20.0):
+        for x in rng.normal(size=(10, len(shape))) * scale:
+            expected = rbf._outer(rbf.memberships(x))
+            np.testing.assert_allclose(rbf(x), expected, atol=1e-14)
+    a, b = rbf(np.zeros(len(shape))), rbf(np.ones(len(shape)))
+    assert not np.shares_memory(a, b)
