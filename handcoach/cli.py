@@ -12,8 +12,10 @@ from handcoach._version import __version__
 COMMANDS: list[str] = [
     "demo",
     "rollout",
+    "simulate",
     "train-gestures",
     "evaluate-gestures",
+    "experiment",
 ]
 
 

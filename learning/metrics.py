@@ -5,9 +5,10 @@ definitions are offered; reports give both:
 
 - :func:`episodes_to_convergence` (``"band"``, the default): the first episode from which every
   return stays within ``tol`` (10 %) of AP. Strict: one late collapse pushes EC past it.
-- :func:`episodes_to_threshold` (``"smoothed"``): the first episode at which the moving average
-  (window 5) of the returns reaches ``frac`` (90 %) of AP — the kind Leottau's code (ref. [18])
-  uses: robust to a single bad episode, but blind to instability after it.
+- :func:`episodes_to_threshold` (``"smoothed"``): the first episode k at which the mean of the
+  five episodes k..k+4 reaches ``frac`` (90 %) of AP — a smoothed-curve crossing of the kind
+  Leottau's code (ref. [18]) uses, with the window looking forward so that a curve that jumps to
+  its plateau at episode k gets EC = k: robust to a single bad episode, blind to a late collapse.
 
 Episodes are numbered from 1, as in the paper's plots.
 """
@@ -73,16 +74,16 @@ def episodes_to_convergence(returns: Sequence[float], tol: float = 0.10, last: i
 
 def episodes_to_threshold(returns: Sequence[float], frac: float = 0.90, window: int = 5,
                           last: int = 5) -> int:
-    """EC ("smoothed"): first episode whose moving average reaches ``frac`` of AP.
+    """EC ("smoothed"): first episode k whose forward moving average reaches ``frac`` of AP.
 
-    The moving average at episode k is the mean of episodes ``max(1, k - window + 1) .. k``.
+    The moving average at episode k is the mean of episodes ``k .. min(k + window - 1, n)``.
     For a negative AP the threshold is AP / frac (so "90 %" stays the harder side). Always
-    defined: the last moving average is close to AP.
+    defined: the last window's mean is AP when ``window == last``.
 
     Examples
     --------
     >>> episodes_to_threshold([0, 100, 100, 100, 100, 100], window=2)
-    3
+    2
     """
     if not (isinstance(frac, (int, float)) and 0 < frac <= 1):
         raise ValueError(f"The 'frac' parameter must be in (0, 1]. Got {frac!r} instead.")
@@ -91,9 +92,9 @@ def episodes_to_threshold(returns: Sequence[float], frac: float = 0.90, window: 
     r = _returns(returns)
     ap = average_performance(r, last)
     csum = np.concatenate([[0.0], np.cumsum(r)])
-    k = np.arange(1, r.size + 1)
-    start = np.maximum(0, k - window)
-    smooth = (csum[k] - csum[start]) / (k - start)
+    start = np.arange(r.size)
+    stop = np.minimum(start + window, r.size)
+    smooth = (csum[stop] - csum[start]) / (stop - start)
     threshold = frac * ap if ap >= 0 else ap / frac
     hit = np.flatnonzero(smooth >= threshold - 1e-12 * abs(threshold))
     return int(hit[0] + 1) if hit.size else int(r.size)

@@ -537,9 +537,16 @@ class Session:
 
 
 def _make_learner(cfg: SessionConfig, env):
-    from .base import _decode, make_learner
+    import inspect
+
+    from .base import LEARNERS, _class_of, _decode, make_learner
 
     params = {k: _decode(v) for k, v in cfg.learner_params.items()}
+    if cfg.learner in LEARNERS and "seed" not in params:
+        # A learner with randomness of its own (exploration, ties) is seeded from the session
+        # seed unless the config says otherwise; its state then travels in the checkpoints.
+        if "seed" in inspect.signature(_class_of(cfg.learner, "SessionConfig")).parameters:
+            params["seed"] = int(np.random.SeedSequence(cfg.seed, spawn_key=(0,)).generate_state(1)[0])
     return make_learner(cfg.learner, env, **params)
 
 

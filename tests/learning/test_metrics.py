@@ -25,11 +25,13 @@ def test_ec_band_is_the_first_episode_from_which_every_return_is_within_ten_perc
     assert episodes_to_convergence([0, 0, 0, 100]) is None  # AP 25: never within 10 %
 
 
-def test_ec_smoothed_is_the_first_moving_average_reaching_ninety_percent_of_ap():
-    assert episodes_to_threshold([0, 100, 100, 100, 100, 100], window=2) == 3
-    # The same late collapse does not move it.
-    returns = [0, 100, 100, 100, 100, 20, 100, 100, 100, 100, 100]
-    assert episodes_to_threshold(returns, window=1) == 2
+def test_ec_smoothed_is_the_first_forward_five_episode_mean_reaching_ninety_percent_of_ap():
+    assert episodes_to_threshold([0, 100, 100, 100, 100, 100], window=2) == 2
+    # A jump to the plateau at episode 3 gives EC 3 (the window looks forward, no lag).
+    assert episodes_to_threshold([10, 20, 5000, 5000, 5000, 5000, 5000, 5000, 5000]) == 3
+    # The same late collapse that moves the band EC does not move it.
+    returns = [0, 100, 100, 100, 100, 60, 100, 100, 100, 100, 100]
+    assert episodes_to_threshold(returns) == 2  # mean(100, 100, 100, 100, 60) = 92 >= 90
     assert episodes_to_convergence(returns) == 7
 
 
