@@ -40,6 +40,9 @@ class RecognizerConfig:
     """Blank the subtracted background inside the window (the descriptor ignores it)."""
     freeze_margin: float = 0.5
     """The background stops learning inside the tracked box grown by this fraction."""
+    reuse_tolerance: float = 0.5
+    """A window whose mean absolute difference from the last classified one is at most this
+    (grey levels) keeps the last label: a still hand is not classified again."""
     motion: dict = field(default_factory=dict)
     """Keyword parameters of `MotionROI`."""
     edges: dict = field(default_factory=dict)
@@ -58,7 +61,7 @@ class RecognizerConfig:
             raise ValueError(
                 f"The 'window_side' field of RecognizerConfig must be an int >= 8. Got {self.window_side!r} instead."
             )
-        for name in ("box_margin", "freeze_margin"):
+        for name in ("box_margin", "freeze_margin", "reuse_tolerance"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 3:
                 raise ValueError(
@@ -272,7 +275,10 @@ class GestureRecognizer:
         self._classifier = model.classifier
         self._gestures = [str(g) for g in model.classifier.gestures_]
         self._threshold = float(model.classifier.threshold)
+        self._reuse = float(model.config.reuse_tolerance)
         self.last: FrameResult | None = None
+        self._last_window = None
+        self._last_label = ("none", 0.0)
         self.frames = 0
         self.seconds = 0.0
 
@@ -281,6 +287,7 @@ class GestureRecognizer:
         self.finder.reset()
         self.decoder.reset()
         self.last = None
+        self._last_window = None
 
     @property
     def current_hold(self):
@@ -299,10 +306,16 @@ class GestureRecognizer:
         """Process one frame at time ``t`` (seconds); returns the holds that started on it."""
         start = time.perf_counter()
         obs = self.finder(frame, t)
-        if obs.window is None:
+        win = obs.window
+        if win is None:
             label, score = "none", 0.0  # nothing tracked: no classification at all
+            self._last_window = None
+        elif (self._last_window is not None
+              and cv2.norm(win, self._last_window, cv2.NORM_L1) <= self._reuse * win.size):
+            label, score = self._last_label  # the hand has not changed: same answer
         else:
-            label, score, _ = self.classify(obs.window)
+            label, score, _ = self.classify(win)
+            self._last_window, self._last_label = win, (label, score)
         ev = self.decoder.update(t, label, score)
         self.last = FrameResult(t, obs.roi_box, obs.box, label, score)
         self.seconds += time.perf_counter() - start

@@ -147,10 +147,9 @@ class MotionROI:
         ``freeze`` is a box ``(x, y, w, h)`` where the background must not learn (the tracked
         hand). Returns the largest moving blob.
         """
-        f = frame.astype(np.float32)
         h, w = frame.shape[:2]
-        if self._bg is None or self._bg.shape != f.shape:
-            self._bg = f.copy()
+        if self._bg is None or self._bg.shape != frame.shape:
+            self._bg = frame.astype(np.float32)
             self._bg_u8 = frame.copy()
             self._learn = np.empty((h, w), np.uint8)
             self.foreground = np.zeros((h, w), np.uint8)
@@ -159,7 +158,7 @@ class MotionROI:
         _, raw = cv2.threshold(diff, self.threshold, 255, cv2.THRESH_BINARY)
         moving = cv2.countNonZero(raw)
         if moving > self.reset_fraction * h * w:
-            self._bg[...] = f
+            self._bg[...] = frame
             self._bg_u8[...] = frame
             self.foreground = np.zeros((h, w), np.uint8)
             return RoiResult(None, self.foreground, 0)
@@ -169,9 +168,9 @@ class MotionROI:
         # Background learning: fast where still, slow where moving, never inside `freeze`.
         learn = _freeze_mask((h, w), freeze, self._learn)
         still = cv2.bitwise_and(learn, cv2.bitwise_not(fg))
-        cv2.accumulateWeighted(f, self._bg, self.alpha, mask=still)
+        cv2.accumulateWeighted(frame, self._bg, self.alpha, mask=still)
         if self.alpha_foreground > 0:
-            cv2.accumulateWeighted(f, self._bg, self.alpha_foreground, mask=cv2.bitwise_and(learn, fg))
+            cv2.accumulateWeighted(frame, self._bg, self.alpha_foreground, mask=cv2.bitwise_and(learn, fg))
         self._bg_u8 = cv2.convertScaleAbs(self._bg)
         return _largest_blob(fg, self.min_area * h * w)
 
@@ -186,8 +185,7 @@ def _largest_blob(mask, min_area):
     if area < min_area:
         return RoiResult(None, np.zeros_like(mask), 0)
     x, y, w, h = (int(v) for v in stats[i, :4])
-    blob = np.zeros_like(mask)
-    blob[labels == i] = 255
+    blob = cv2.compare(labels, i, cv2.CMP_EQ)
     return RoiResult((x, y, w, h), blob, area)
 
 
@@ -251,15 +249,14 @@ class ColourEdgeROI:
         h, w = frame.shape[:2]
         edges = self.edges(frame)
         colour_edges = cv2.bitwise_and(frame, frame, mask=edges)
-        f = colour_edges.astype(np.float32)
-        if self._bg is None or self._bg.shape != f.shape:
-            self._bg = f.copy()
+        if self._bg is None or self._bg.shape != colour_edges.shape:
+            self._bg = colour_edges.astype(np.float32)
             self._learn = np.empty((h, w), np.uint8)
             return RoiResult(None, np.zeros((h, w), np.uint8), 0)
         diff = _channel_max(cv2.absdiff(colour_edges, cv2.convertScaleAbs(self._bg)))
         _, moving = cv2.threshold(diff, self.threshold, 255, cv2.THRESH_BINARY)
         moving = cv2.bitwise_and(moving, edges)
-        cv2.accumulateWeighted(f, self._bg, self.alpha, mask=_freeze_mask((h, w), freeze, self._learn))
+        cv2.accumulateWeighted(colour_edges, self._bg, self.alpha, mask=_freeze_mask((h, w), freeze, self._learn))
         # Area filtering in the edge domain, on the dilated moving edges ...
         grown = cv2.dilate(moving, self._kernel)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(grown, connectivity=8)

@@ -58,6 +58,7 @@ class HandTracker:
         self.position_noise = position_noise
         self.size_noise = size_noise
         self.measurement_noise = measurement_noise
+        self._noise_var = np.array([position_noise] * 2 + [size_noise] * 2, float) ** 2
         self.reset()
 
     def reset(self) -> None:
@@ -102,15 +103,11 @@ class HandTracker:
         s = max(float(kf.x[2, 0]), float(kf.x[3, 0]), 1.0)
         for i in range(4):
             kf.F[i, i + 4] = dt
-        # Discrete white-noise acceleration, per coordinate: [[dt^4/4, dt^3/2], [dt^3/2, dt^2]].
+        # Discrete white-noise acceleration per coordinate, [[dt^4/4, dt^3/2], [dt^3/2, dt^2]],
+        # laid out over (positions, velocities) by a Kronecker product.
         q = np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
-        Q = np.zeros((8, 8))
-        for i, sigma in enumerate([self.position_noise] * 2 + [self.size_noise] * 2):
-            var = (sigma * s) ** 2
-            Q[np.ix_([i, i + 4], [i, i + 4])] = q * var
-        kf.Q = Q
-        r = (self.measurement_noise * s) ** 2
-        kf.R = np.eye(4) * r
+        kf.Q = np.kron(q, np.diag(self._noise_var * s * s))
+        kf.R = np.eye(4) * (self.measurement_noise * s) ** 2
 
     def update(self, box, t: float):
         """Advance to time ``t`` and fuse the ROI ``box`` (or None when the ROI found nothing).

@@ -1,0 +1,195 @@
+"""Speed of the whole gesture pipeline, against a straightforward implementation of the same
+stages in the same run (so the ratio holds on a loaded machine).
+
+Ours: ROI at a working resolution (160 px wide) with a running-average background, moving
+colour edges there too, filterpy Kalman, LBP on a 48x48 window with one bincount for all cells,
+the five SVMs as one matrix product, no classification while nothing is tracked.
+Straightforward: the same stages at full resolution with OpenCV's MOG2 for both branches,
+LBP on a 64x64 window with a histogram per cell, scikit-learn's validated ``decision_function``.
+
+Run (one core):
+    python benchmarks/bench_gestures.py                 # 320x240 and 640x480, 300 frames each
+    python benchmarks/bench_gestures.py --model model   # with a trained model (else a quick one)
+"""
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+cv2.setNumThreads(1)
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "gestures"))
+
+
+def _frames(size, n, seed=0):
+    """A hand entering, holding each gesture, leaving — drawn (rendering is not timed)."""
+    import synth
+
+    frames = []
+    g = synth.GESTURES
+    k = 0
+    while len(frames) < n:
+        f, _, _ = synth.stream(g[k % 5], size=size, seed=seed, n_hold=30)
+        frames += f
+        k += 1
+    return frames[:n]
+
+
+def _quick_model():
+    """A model trained on drawn clips (its weights do not change the timing)."""
+    import tempfile
+
+    import synth
+    from handcoach.datasets import list_clips
+    from handcoach.gestures import TrainConfig, train_model
+
+    folder = Path(tempfile.mkdtemp(prefix="bench-gestures-"))
+    for i in range(3):
+        synth.write_clip(folder / f"c{i}.mkv", synth.GESTURES, seed=i)
+    return train_model(list_clips(folder), TrainConfig(C_grid=(0.3,), threshold_grid=(0.0,), n_splits=2),
+                       progress=False, log=lambda *a: None)
+
+
+class Straightforward:
+    """The same stages, written the obvious way."""
+
+    def __init__(self, model):
+        from filterpy.kalman import KalmanFilter
+
+        self.mog = cv2.createBackgroundSubtractorMOG2(detectShadows=False)
+        self.mog_edges = cv2.createBackgroundSubtractorMOG2(detectShadows=False)
+        self.kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (9, 9))
+        self.kf = KalmanFilter(dim_x=8, dim_z=4)
+        self.kf.F = np.eye(8) + np.eye(8, k=4)
+        self.kf.H = np.eye(4, 8)
+        self.kf.R *= 4.0
+        self.kf.Q *= 10.0
+        self.clf = model.classifier
+        self.grid = model.descriptor.grid
+        self.P, self.R, self.method = model.descriptor.P, model.descriptor.R, model.descriptor.method
+        self.side = model.descriptor.window_shape_[0]
+
+    def __call__(self, frame):
+        from skimage.feature import local_binary_pattern
+
+        fg = self.mog.apply(frame)
+        fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+        fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, self.kernel)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(fg)
+        edges = np.zeros(frame.shape[:2], np.uint8)
+        for c in range(3):
+            edges |= cv2.Canny(frame[:, :, c], 40, 110)
+        colour_edges = frame * (edges[:, :, None] > 0)
+        moving_edges = self.mog_edges.apply(colour_edges) & edges
+        self.kf.predict()
+        if n > 1:
+            i = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+            x, y, w, h = stats[i, :4]
+            self.kf.update(np.array([[x + w / 2], [y + h / 2], [w], [h]], float))
+            cx, cy, w, h = self.kf.x[:4, 0]
+            x0, y0 = int(max(cx - w / 2, 0)), int(max(cy - h / 2, 0))
+            x1, y1 = int(max(cx + w / 2, x0 + 2)), int(max(cy + h / 2, y0 + 2))
+            grey = cv2.cvtColor(frame[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY)
+            mask = (fg[y0:y1, x0:x1] | moving_edges[y0:y1, x0:x1])
+            win = cv2.resize(grey, (self.side, self.side))
+            m = cv2.resize(mask, (self.side, self.side))
+            win[m == 0] = 0
+            codes = local_binary_pattern(win, self.P, self.R, self.method)
+            feats = []
+            rows, cols = self.grid
+            nb = int(codes.max()) + 1 if self.method == "default" else (
+                self.P + 2 if self.method == "uniform" else self.P * (self.P - 1) + 3)
+            for r in range(rows):
+                for c in range(cols):
+                    ys = slice(r * self.side // rows, (r + 1) * self.side // rows)
+                    xs = slice(c * self.side // cols, (c + 1) * self.side // cols)
+                    h_, _ = np.histogram(codes[ys, xs], bins=nb, range=(0, nb))
+                    feats.append(np.sqrt(h_ / h_.size))
+            return self.clf.decision_function(np.concatenate(feats)[None, :])
+        return None
+
+
+def bench(size, n, model, repeats=3):
+    from handcoach.gestures import GestureRecognizer
+
+    frames = _frames(size, n)
+    best_ours = best_base = np.inf
+    for _ in range(repeats):
+        rec = GestureRecognizer(model)
+        t0 = time.perf_counter()
+        for i, f in enumerate(frames):
+            rec.process(f, i / 30)
+        best_ours = min(best_ours, time.perf_counter() - t0)
+        base = Straightforward(model)
+        t0 = time.perf_counter()
+        for f in frames:
+            base(f)
+        best_base = min(best_base, time.perf_counter() - t0)
+    return n / best_ours, n / best_base
+
+
+def profile(size, n, model):
+    """Per-stage time of our pipeline (ms per frame)."""
+    from handcoach.gestures import GestureRecognizer
+
+    frames = _frames(size, n)
+    rec = GestureRecognizer(model)
+    f = rec.finder
+    acc = {"resize": 0.0, "motion": 0.0, "edges": 0.0, "track": 0.0, "window": 0.0, "classify": 0.0}
+    for i, fr in enumerate(frames):
+        t = time.perf_counter()
+        small = cv2.resize(fr, f._work, interpolation=cv2.INTER_AREA) if f._size else fr
+        if f._size is None:
+            f(fr, i / 30)
+            continue
+        t1 = time.perf_counter()
+        freeze = f._grown(f.tracker.box, f.config.freeze_margin)
+        m = f.motion(small, freeze)
+        t2 = time.perf_counter()
+        e = f.edges(small, freeze)
+        t3 = time.perf_counter()
+        box = f.tracker.update(m.box, i / 30)
+        f._moving = cv2.bitwise_or(f.motion.foreground, e.mask)
+        f._frame = fr
+        t4 = time.perf_counter()
+        win = f.window(f._to_frame(box), restrict=False) if box is not None else None
+        t5 = time.perf_counter()
+        if win is not None:
+            rec.classify(win)
+        t6 = time.perf_counter()
+        for k, dt in zip(acc, (t1 - t, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5)):
+            acc[k] += dt
+    return {k: 1000 * v / (n - 1) for k, v in acc.items()}
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--model", type=Path, help="trained model (default: a quick one on drawn clips)")
+    p.add_argument("--frames", type=int, default=300)
+    p.add_argument("--profile", action="store_true", help="also print per-stage times")
+    args = p.parse_args(argv)
+    from handcoach.gestures import load_model
+
+    model = load_model(args.model) if args.model else _quick_model()
+    print(f"one core (cv2 threads {cv2.getNumThreads()}), {args.frames} frames, best of 3")
+    print(f"{'size':>9} {'ours fps':>9} {'straightforward fps':>20} {'speed-up':>9}")
+    for size in ((320, 240), (640, 480)):
+        ours, base = bench(size, args.frames, model)
+        print(f"{size[0]:>4}x{size[1]:<4} {ours:9.0f} {base:20.0f} {ours / base:8.1f}x")
+        if args.profile:
+            prof = profile(size, args.frames, model)
+            print("   ms/frame: " + "  ".join(f"{k} {v:.3f}" for k, v in prof.items()))
+
+
+if __name__ == "__main__":
+    main()
