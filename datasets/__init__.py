@@ -14,6 +14,9 @@ from .clips import (  # noqa: E402
     open_video,
     write_clip,
 )
+from .render import RENDER_VERSION, contact_sheet, render_clip, render_clips  # noqa: E402
+from .sprites import VIEWS, Appearance, SpriteBank  # noqa: E402
+from .stream import GestureStream, Hold, StreamFrame  # noqa: E402
 from .format import (  # noqa: E402
     FORMAT_VERSION,
     GESTURES,
@@ -43,4 +46,14 @@ __all__ = [
     "open_video",
     "list_clips",
     "write_clip",
+    "RENDER_VERSION",
+    "render_clip",
+    "render_clips",
+    "contact_sheet",
+    "GestureStream",
+    "StreamFrame",
+    "Hold",
+    "Appearance",
+    "SpriteBank",
+    "VIEWS",
 ]

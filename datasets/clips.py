@@ -11,7 +11,7 @@ import os
 import re
 import shutil
 import tempfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -328,8 +328,8 @@ def list_clips(folder: str | os.PathLike) -> list[Clip]:
     return clips
 
 
-def write_clip(path: str | os.PathLike, frames: Iterable[np.ndarray],
-               annotation: Annotation) -> Clip:
+def write_clip(path: str | os.PathLike, frames: Iterable[np.ndarray], annotation: Annotation,
+               finish: Callable[[Annotation], Annotation] | None = None) -> Clip:
     """Write frames and annotation losslessly and atomically; return the opened clip.
 
     ``path`` ending in ``.mkv`` writes FFV1 in Matroska, made byte-reproducible (the same
@@ -342,6 +342,11 @@ def write_clip(path: str | os.PathLike, frames: Iterable[np.ndarray],
     ----------
     frames : iterable of (H, W, 3) uint8 BGR arrays
         Must match ``annotation.frame_size``; their count must cover the segments and boxes.
+    annotation : Annotation
+        Its fps and frame_size set up the writer.
+    finish : callable, optional
+        ``finish(annotation) -> Annotation``, called once the frames are consumed, for writers
+        that learn segments or boxes while drawing; its result is what gets written.
     """
     cv2 = _cv2()
     path = Path(path)
@@ -380,6 +385,8 @@ def write_clip(path: str | os.PathLike, frames: Iterable[np.ndarray],
             writer.release()
         if n == 0:
             raise ValueError(f"{path}: no frames given; a clip needs at least one.")
+        if finish is not None:
+            annotation = finish(annotation)
         check_against_clip(annotation, n, (w, h), ann_path)
         if suffix == ".mkv":
             make_reproducible(tmp)

@@ -1,0 +1,453 @@
+"""`GestureStream`: a person showing gestures to a webcam, rendered frame by frame, no disk.
+
+"Show gesture g from time t for d seconds" schedules a hold; `frame(t)` renders the frame at
+any time t (random access: the frame is a pure function of the seed, the holds and t). The hand
+comes in from along its arm about half a second before a hold, holds the pose while drifting
+and trembling a little, moves straight on to the next gesture when that follows within
+`max_gap` seconds (through an in-between pose, never a gesture pose), or leaves.
+
+Per frame only 2D work happens (sprites are rendered once, `sprites.py`): warp, blend with
+motion blur, the camera's light, white balance, gamma, flicker, noise and compression.
+"""
+from __future__ import annotations
+
+import bisect
+from dataclasses import dataclass
+
+import numpy as np
+
+from .backgrounds import Scene
+from .format import GESTURES
+from .sprites import KEY_AXES, PX_PER_METRE, VIEWS, Appearance, Sprite, SpriteBank
+
+__all__ = ["GestureStream", "StreamFrame", "Hold"]
+
+_HAND_LENGTH = 0.19  # metres, wrist to middle fingertip
+
+
+def _cv2():
+    import cv2
+
+    return cv2
+
+
+def _smooth(u: float) -> float:
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3 - 2 * u)
+
+
+def _lerp_angle(a: float, b: float, u: float) -> float:
+    d = (b - a + 180.0) % 360.0 - 180.0
+    return a + d * u
+
+
+@dataclass(frozen=True)
+class Hold:
+    """One scheduled gesture: held from ``start`` to ``end`` seconds (end exclusive)."""
+
+    gesture: str
+    start: float
+    end: float
+    view: tuple[float, float]
+    centre: tuple[float, float]
+    angle: float               # in-plane rotation applied to the sprite, degrees CCW
+    scale: float               # frame pixels per sprite pixel
+    wobble: tuple              # drift/tremble/roll parameters
+    entry: tuple[float, float]  # unit direction the hand comes from and leaves to
+
+
+@dataclass
+class StreamFrame:
+    """What `GestureStream.render` returns for one instant.
+
+    Attributes
+    ----------
+    image : (H, W, 3) uint8 BGR
+    box : (x, y, w, h) or None
+        The visible hand (palm, fingers, thumb; not the arm), from the render's mask.
+    gesture : str or None
+        The gesture held at this instant (None in transitions and without a hand).
+    pose : str, tuple or None
+        The pose actually drawn: a gesture, "relaxed", ("via", a, b), or None (no hand).
+    mask : (H, W) uint8 or None
+        The hand mask (0/255), when asked for.
+    """
+
+    image: np.ndarray
+    box: tuple[int, int, int, int] | None
+    gesture: str | None
+    pose: object
+    mask: np.ndarray | None = None
+
+
+class _Camera:
+    """The webcam's look: exposure, white balance, gamma, flicker, light changes, noise."""
+
+    def __init__(self, rng: np.random.Generator, size: tuple[int, int], enabled: bool):
+        self.enabled = enabled
+        w, h = size
+        warm = rng.uniform(-1, 1)
+        self.wb = np.array([1 - 0.14 * warm, 1 + rng.uniform(-0.05, 0.05), 1 + 0.14 * warm])
+        low_light = rng.uniform() < 0.2
+        self.exposure = rng.uniform(0.4, 0.65) if low_light else rng.uniform(0.75, 1.25)
+        self.gamma = rng.uniform(0.85, 1.2)
+        self.contrast = rng.uniform(0.85, 1.15)
+        self.flicker = (rng.uniform(0.01, 0.06), rng.uniform(2.0, 25.0)) \
+            if rng.uniform() < 0.5 else (0.0, 1.0)
+        # a lamp switched, a cloud, a door: the light level toggles now and then
+        self.toggle = (rng.uniform(0.1, 0.3) * rng.choice([-1, 1]), rng.uniform(6, 20),
+                       rng.uniform(0.3, 0.7), rng.uniform(0, 20)) if rng.uniform() < 0.6 \
+            else (0.0, 10.0, 0.5, 0.0)
+        sigma = rng.uniform(1.0, 4.5) * (1.8 if low_light else 1.0)
+        self.blur = rng.uniform(0.4, 1.0) if rng.uniform() < 0.4 else 0.0
+        self.jpeg = int(rng.uniform(55, 92)) if rng.uniform() < 0.4 else 0
+        k = 6
+        noise = rng.normal(0, sigma, (k, h, w, 3)) * np.array([1.2, 1.0, 1.1])
+        # sensor noise is partly per channel, partly shared (luminance)
+        noise += rng.normal(0, sigma * 0.5, (k, h, w, 1))
+        noise = np.round(noise).clip(-127, 127)
+        self.noise_pos = np.clip(noise, 0, None).astype(np.uint8)
+        self.noise_neg = np.clip(-noise, 0, None).astype(np.uint8)
+        self._levels = np.arange(256, dtype=np.float64) / 255.0
+        self.seed = int(rng.integers(1 << 16))
+
+    def light(self, t: float) -> float:
+        amp, freq = self.flicker
+        step, period, duty, offset = self.toggle
+        phase = ((t + offset) % period) / period
+        ramp = 0.3 / period
+        on = _smooth(phase / ramp) - _smooth((phase - duty) / ramp)
+        return self.exposure * (1 + step * on) * (1 + amp * np.sin(2 * np.pi * freq * t))
+
+    def describe(self) -> dict:
+        return {"exposure": round(float(self.exposure), 3), "white_balance": [
+            round(float(v), 3) for v in self.wb], "gamma": round(float(self.gamma), 3),
+            "flicker": round(float(self.flicker[0]), 3), "jpeg_quality": self.jpeg,
+            "noise_sigma": round(float(self.noise_pos.std() + self.noise_neg.std()), 2)}
+
+    def apply(self, img: np.ndarray, t: float, index: int) -> np.ndarray:
+        if not self.enabled:
+            return img
+        cv2 = _cv2()
+        if self.blur:
+            img = cv2.GaussianBlur(img, (3, 3), self.blur)
+        gains = self.wb * self.light(t)
+        curve = self._levels ** self.gamma
+        lut = ((curve[:, None] * gains[None, :] - 0.5) * self.contrast + 0.5) * 255.0
+        lut = np.clip(lut, 0, 255).astype(np.uint8).reshape(1, 256, 3)
+        img = cv2.LUT(img, lut)
+        k = (index * 5 + self.seed) % len(self.noise_pos)
+        img = cv2.subtract(cv2.add(img, self.noise_pos[k]), self.noise_neg[k])
+        if self.jpeg:
+            ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg])
+            img = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+        return img
+
+
+class GestureStream:
+    """A subject in front of a webcam who shows the gestures they are told to, on demand.
+
+    Parameters
+    ----------
+    seed : int
+        Fixes the subject, the room, the camera and every random choice of each hold.
+    size : (width, height)
+        Frame size in pixels.
+    fps : float
+        Frame rate; frame index ``round(t * fps)`` seeds the per-frame noise.
+    appearance : Appearance, optional
+        The subject's look; by default drawn from ``seed``.
+    scene : bool
+        Draw the room, the person and distractors (False: a plain grey wall).
+    effects : bool
+        Apply the camera's light, colour, noise and compression.
+    approach : float
+        Seconds the hand takes to come in before a hold and to leave after one.
+    max_gap : float
+        Holds closer than this are joined by a direct transition (the hand stays in view).
+
+    Examples
+    --------
+    >>> stream = GestureStream(seed=3)
+    >>> stream.show("positive", start_t=1.0, duration=1.5)
+    >>> image = stream.frame(1.7)             # (240, 320, 3) uint8 BGR
+    >>> out = stream.render(1.7); out.gesture, out.box
+    ('positive', (...))
+    """
+
+    def __init__(self, seed: int = 0, size: tuple[int, int] = (320, 240), fps: float = 30.0,
+                 appearance: Appearance | None = None, scene: bool = True,
+                 effects: bool = True, approach: float = 0.5, max_gap: float = 1.2):
+        if not (isinstance(size, (tuple, list)) and len(size) == 2
+                and all(int(v) == v and v >= 16 for v in size)):
+            raise ValueError(f"The 'size' parameter of GestureStream must be (width, height) "
+                             f"with integers >= 16. Got {size!r} instead.")
+        if not fps > 0:
+            raise ValueError(f"The 'fps' parameter of GestureStream must be > 0. "
+                             f"Got {fps!r} instead.")
+        self.seed = int(seed)
+        self.size = (int(size[0]), int(size[1]))
+        self.fps = float(fps)
+        self.approach = float(approach)
+        self.max_gap = float(max_gap)
+        ss = np.random.SeedSequence([self.seed, 0x6E57])
+        r_app, r_scene, r_cam, r_subject, self._hold_seq = ss.spawn(5)
+        self.appearance = appearance if appearance is not None else Appearance.sample(
+            np.random.default_rng(r_app))
+        rgb = np.array(self.appearance.skin) * 255
+        if scene:
+            self.scene = Scene(self.size, np.random.default_rng(r_scene), skin_bgr=rgb[::-1])
+        else:
+            self.scene = None
+            self._plain = np.full((self.size[1], self.size[0], 3), 128, np.uint8)
+        self.camera = _Camera(np.random.default_rng(r_cam), self.size, effects)
+        rs = np.random.default_rng(r_subject)
+        # how far the subject holds the hand from the camera: hand height / frame height
+        self._reach = rs.uniform(0.22, 0.5)
+        self._side = rs.uniform(-0.6, 0.6)   # where they tend to hold it, left..right
+        self.sprites = SpriteBank(self.appearance, rng_seed=self.seed)
+        self._holds: list[Hold] = []
+        self._starts: list[float] = []
+        self._n_shown = 0
+
+    # --- scheduling ------------------------------------------------------------------------
+
+    @property
+    def holds(self) -> list[Hold]:
+        """The scheduled holds, by start time."""
+        return list(self._holds)
+
+    def show(self, gesture: str, start_t: float, duration: float) -> Hold:
+        """Schedule ``gesture`` held from ``start_t`` for ``duration`` seconds.
+
+        The hand is posed for the whole of [start_t, start_t + duration); it comes into view
+        during the `approach` seconds before (or transitions from the previous hold), so
+        schedule a hold that long ahead of when it should be readable.
+
+        Raises
+        ------
+        ValueError
+            For an unknown gesture, a non-positive duration or a hold overlapping another.
+        """
+        if gesture not in GESTURES:
+            raise ValueError(f"Unknown gesture {gesture!r}; expected one of "
+                             f"{', '.join(GESTURES)}.")
+        if not duration > 0:
+            raise ValueError(f"The 'duration' of a hold must be > 0 seconds. Got {duration!r}.")
+        start, end = float(start_t), float(start_t) + float(duration)
+        for h in self._holds:
+            if start < h.end and h.start < end:
+                raise ValueError(f"A {gesture} hold at {start:.3f}..{end:.3f} s overlaps the "
+                                 f"{h.gesture} hold at {h.start:.3f}..{h.end:.3f} s.")
+        rng = np.random.default_rng(self._hold_seq.spawn(1)[0])
+        hold = self._make_hold(gesture, start, end, rng)
+        k = bisect.bisect(self._starts, start)
+        self._holds.insert(k, hold)
+        self._starts.insert(k, start)
+        self._n_shown += 1
+        return hold
+
+    def clear(self) -> None:
+        """Forget every scheduled hold."""
+        self._holds.clear()
+        self._starts.clear()
+
+    def _make_hold(self, gesture, start, end, rng) -> Hold:
+        w, h = self.size
+        views = VIEWS[gesture]
+        target = KEY_AXES[gesture][2] + rng.normal(0, 12)
+        # people hold their arm below or beside the hand, not hanging from above: take a
+        # view whose forearm, once the gesture is turned the right way up, does not point up
+        order = rng.permutation(len(views))
+        view = views[order[0]]
+        for i in order:
+            key_angle, arm = self.sprites.geometry(gesture, views[i])
+            th = np.radians(target - key_angle)
+            up = -arm[0] * np.sin(th) + arm[1] * np.cos(th)
+            if up >= -0.1 * float(np.hypot(*arm)) or np.hypot(*arm) < 40:
+                view = views[i]
+                break
+        sprite = self.sprites.get(gesture, view)
+        angle = target - sprite.key_angle
+        reach = self._reach * rng.uniform(0.9, 1.1) * self.appearance.hand_scale
+        scale = reach * h / _HAND_LENGTH / PX_PER_METRE
+        drift_amp = rng.uniform(0.004, 0.02) * h
+        wobble = (drift_amp, rng.uniform(0.15, 0.6, 2), rng.uniform(0, 2 * np.pi, 4),
+                  rng.uniform(0.2, 0.9), rng.uniform(6.0, 10.0), rng.uniform(1.5, 4.0),
+                  rng.uniform(0.2, 0.8), rng.uniform(0.005, 0.03))
+        # shrink until the rotated hand fits with room to drift, then place it
+        for _ in range(20):
+            ext = self._hand_extent(sprite, angle, scale)
+            span_x = ext[2] - ext[0] + 2 * drift_amp + 4
+            span_y = ext[3] - ext[1] + 2 * drift_amp + 4
+            if span_x < w and span_y < h:
+                break
+            scale *= 0.9
+        lo_x, hi_x = -ext[0] + drift_amp + 2, w - ext[2] - drift_amp - 2
+        lo_y, hi_y = -ext[1] + drift_amp + 2, h - ext[3] - drift_amp - 2
+        pref = 0.5 + 0.5 * np.clip(self._side + rng.normal(0, 0.35), -1, 1)
+        cx = lo_x + (hi_x - lo_x) * pref
+        cy = lo_y + (hi_y - lo_y) * rng.uniform(0.1, 0.9)
+        ca, sa = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+        ax, ay = sprite.arm_dir
+        entry = (ax * ca + ay * sa, -ax * sa + ay * ca)  # the arm's direction after the warp
+        return Hold(gesture, start, end, view, (float(cx), float(cy)), float(angle),
+                    float(scale), wobble, entry)
+
+    def _continue_arm(self, img, sprite: Sprite, m: np.ndarray, angle: float) -> None:
+        """Draw the arm on from where it leaves the sprite to beyond the frame's edge."""
+        cv2 = _cv2()
+        a, b, colours = sprite.exit
+        ca, sa = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+        ax, ay = sprite.arm_dir
+        d = np.array([ax * ca + ay * sa, -ax * sa + ay * ca])
+        pa = m @ np.array([a[0], a[1], 1.0]) - 1.5 * d
+        pb = m @ np.array([b[0], b[1], 1.0]) - 1.5 * d
+        far = 2.0 * sum(self.size)
+        k = len(colours)
+        for i in range(k - 1):
+            q0 = pa + (pb - pa) * (i / (k - 1))
+            q1 = pa + (pb - pa) * ((i + 1) / (k - 1))
+            quad = np.array([q0, q1, q1 + far * d, q0 + far * d])
+            cv2.fillConvexPoly(img, np.round(quad * 16).astype(np.int32),
+                               (0.5 * (colours[i] + colours[i + 1])).tolist(), cv2.LINE_AA,
+                               shift=4)
+
+    @staticmethod
+    def _hand_extent(sprite: Sprite, angle: float, scale: float):
+        """Box (x0, y0, x1, y1) of the warped hand mask relative to the warped anchor."""
+        x0, y0, x1, y1 = sprite.hand_box
+        pts = np.array([[x0, y0], [x1, y0], [x0, y1], [x1, y1]]) - np.array(sprite.anchor)
+        ca, sa = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+        rot = np.array([[ca, sa], [-sa, ca]]) * scale
+        q = pts @ rot.T
+        return q[:, 0].min(), q[:, 1].min(), q[:, 0].max(), q[:, 1].max()
+
+    # --- the hand's state at time t -------------------------------------------------------
+
+    def gesture_at(self, t: float) -> str | None:
+        """The gesture held at ``t`` (None outside every hold)."""
+        k = bisect.bisect(self._starts, t) - 1
+        if k >= 0 and t < self._holds[k].end:
+            return self._holds[k].gesture
+        return None
+
+    def _held_pos(self, hold: Hold, t: float):
+        amp, freqs, ph, trem_amp, trem_f, roll_amp, roll_f, breath = hold.wobble
+        dx = amp * np.sin(2 * np.pi * freqs[0] * t + ph[0]) + trem_amp * np.sin(
+            2 * np.pi * trem_f * t + ph[2])
+        dy = amp * np.sin(2 * np.pi * freqs[1] * t + ph[1]) + trem_amp * np.sin(
+            2 * np.pi * trem_f * 1.13 * t + ph[3])
+        angle = hold.angle + roll_amp * np.sin(2 * np.pi * roll_f * t + ph[1])
+        scale = hold.scale * (1 + breath * np.sin(2 * np.pi * 0.3 * t + ph[0]))
+        return hold.centre[0] + dx, hold.centre[1] + dy, angle, scale
+
+    def _state(self, t: float):
+        """(pose, view, cx, cy, angle, scale) of the hand at t, or None when out of view."""
+        k = bisect.bisect(self._starts, t) - 1
+        holds = self._holds
+        if k >= 0 and t < holds[k].end:
+            h = holds[k]
+            return (h.gesture, h.view, *self._held_pos(h, t))
+        prev = holds[k] if k >= 0 else None
+        nxt = holds[k + 1] if k + 1 < len(holds) else None
+        if prev is not None and nxt is not None and nxt.start - prev.end <= self.max_gap:
+            u = (t - prev.end) / (nxt.start - prev.end)
+            a = self._held_pos(prev, prev.end)
+            b = self._held_pos(nxt, nxt.start)
+            s = _smooth(u)
+            view = prev.view if u < 0.5 else nxt.view
+            return (("via", prev.gesture, nxt.gesture), view, a[0] + (b[0] - a[0]) * s,
+                    a[1] + (b[1] - a[1]) * s, _lerp_angle(a[2], b[2], s),
+                    a[3] + (b[3] - a[3]) * s)
+        if prev is not None and t - prev.end < self.approach:
+            u = (t - prev.end) / self.approach          # leaving: 0 -> 1
+            return self._travel(prev, prev.end, u, ("via", prev.gesture, "relaxed"))
+        if nxt is not None and nxt.start - t <= self.approach:
+            u = (nxt.start - t) / self.approach         # entering: 1 -> 0
+            return self._travel(nxt, nxt.start, u, ("via", "relaxed", nxt.gesture))
+        return None
+
+    def _travel(self, hold: Hold, t_ref: float, u: float, near_pose):
+        """The hand a fraction u of the way out of view along its arm, from hold's place."""
+        x, y, angle, scale = self._held_pos(hold, t_ref)
+        w, h = self.size
+        out = max(w, h) + 0.6 * self._reach * h  # far enough for the whole hand to be out
+        s = _smooth(u)
+        pose = near_pose if u < 0.5 else "relaxed"
+        return (pose, hold.view, x + hold.entry[0] * out * s, y + hold.entry[1] * out * s,
+                angle + 15.0 * s, scale)
+
+    # --- drawing ---------------------------------------------------------------------------
+
+    def frame(self, t: float) -> np.ndarray:
+        """The (H, W, 3) uint8 BGR frame at time ``t`` seconds."""
+        return self.render(t).image
+
+    def render(self, t: float, mask: bool = False) -> StreamFrame:
+        """The frame at ``t`` with the hand's box, held gesture, drawn pose (and mask)."""
+        w, h = self.size
+        t = float(t)
+        index = int(round(t * self.fps))
+        img = self.scene.draw(t) if self.scene is not None else self._plain.copy()
+        state = self._state(t)
+        box, hand_mask, pose = None, None, None
+        full_mask = np.zeros((h, w), np.uint8) if mask else None
+        if state is not None:
+            pose = state[0]
+            before = self._state(t - 0.5 / self.fps)
+            velocity = (0.0, 0.0) if before is None else (state[2] - before[2],
+                                                          state[3] - before[3])
+            box, hand_mask = self._composite(img, state, velocity, full_mask)
+        img = self.camera.apply(img, t, index)
+        gesture = self.gesture_at(t) if state is not None else None
+        return StreamFrame(img, box, gesture, pose, full_mask)
+
+    def _composite(self, img, state, velocity, full_mask):
+        cv2 = _cv2()
+        pose, view, cx, cy, angle, scale = state
+        sprite = self.sprites.get(pose, view)
+        h, w = img.shape[:2]
+        sh, sw = sprite.hand.shape
+        m = cv2.getRotationMatrix2D(sprite.anchor, angle, scale)
+        m[0, 2] += cx - sprite.anchor[0]
+        m[1, 2] += cy - sprite.anchor[1]
+        corners = np.array([[x, y, 1.0] for x in (0.0, sw) for y in (0.0, sh)]) @ m.T
+        if sprite.exit is not None:
+            self._continue_arm(img, sprite, m, angle)
+        blur = float(np.hypot(*velocity))
+        pad = int(blur) + 2
+        x0 = int(max(np.floor(corners[:, 0].min()) - pad, 0))
+        y0 = int(max(np.floor(corners[:, 1].min()) - pad, 0))
+        x1 = int(min(np.ceil(corners[:, 0].max()) + pad, w))
+        y1 = int(min(np.ceil(corners[:, 1].max()) + pad, h))
+        if x1 <= x0 or y1 <= y0:
+            return None, None
+        m[0, 2] -= x0
+        m[1, 2] -= y0
+        size = (x1 - x0, y1 - y0)
+        fg = cv2.warpAffine(sprite.bgra, m, size, flags=cv2.INTER_LINEAR,
+                            borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        hand = cv2.warpAffine(sprite.hand, m, size, flags=cv2.INTER_LINEAR,
+                              borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        if blur > 1.5:  # motion blur over half the frame interval (a typical exposure)
+            n = min(int(blur) | 1, 31)
+            kernel = np.zeros((n, n), np.float32)
+            c = n // 2
+            dx, dy = velocity[0] / blur, velocity[1] / blur
+            for i in range(n):
+                s = i - c
+                kernel[int(round(c + s * dy)), int(round(c + s * dx))] = 1.0
+            kernel /= kernel.sum()
+            fg = cv2.filter2D(fg, -1, kernel, borderType=cv2.BORDER_CONSTANT)
+        roi = img[y0:y1, x0:x1]
+        alpha = fg[:, :, 3:4]
+        out = roi.astype(np.float32) * (1.0 - alpha) + fg[:, :, :3]
+        roi[:] = np.clip(out, 0, 255).astype(np.uint8)
+        visible = (hand > 0.5).astype(np.uint8)
+        if full_mask is not None:
+            full_mask[y0:y1, x0:x1] = visible * 255
+        if cv2.countNonZero(visible) < 4:
+            return None, visible
+        bx, by, bw, bh = cv2.boundingRect(visible)
+        return (x0 + bx, y0 + by, bw, bh), visible
