@@ -12,11 +12,14 @@ import numpy as np
 
 __all__ = ["Scene", "random_colour", "SKIN_TONES"]
 
-# The Monk Skin Tone scale (Google, 2022), ten swatches from lightest to darkest, sRGB.
+# Skin reflectance (sRGB, 0..1) from lightest to darkest, spanning the ten swatches of the
+# Monk Skin Tone scale (Google, 2022) but as albedo under neutral light: the swatches are of
+# lit, photographed skin and would render pale grey once MuJoCo shades them.
 SKIN_TONES = np.array([
-    (246, 237, 228), (243, 231, 219), (247, 234, 208), (234, 218, 186), (215, 189, 150),
-    (160, 126, 86), (130, 92, 67), (96, 65, 52), (58, 49, 42), (41, 36, 32),
-], float) / 255.0
+    (0.95, 0.79, 0.70), (0.92, 0.73, 0.61), (0.87, 0.66, 0.52), (0.80, 0.58, 0.44),
+    (0.72, 0.50, 0.36), (0.62, 0.42, 0.29), (0.52, 0.34, 0.23), (0.42, 0.27, 0.18),
+    (0.32, 0.20, 0.14), (0.24, 0.15, 0.11),
+])
 
 
 def _cv2():
@@ -209,7 +212,7 @@ class Scene:
     def _person(self, rng, w, h, tone):
         """An RGBA sprite of head and shoulders with the subject's skin."""
         cv2 = _cv2()
-        head_h = int(h * rng.uniform(0.28, 0.48))
+        head_h = int(h * rng.uniform(0.2, 0.38))
         head_w = int(head_h * rng.uniform(0.68, 0.8))
         pw, ph = int(head_w * 3.2), int(head_h * 2.6)
         rgb = np.zeros((ph, pw, 3), np.float32)

@@ -27,6 +27,8 @@ __all__ = [
     "open_video",
     "list_clips",
     "write_clip",
+    "ClipSummary",
+    "summarize_clips",
 ]
 
 VIDEO_SUFFIXES = (".mkv", ".mp4", ".avi", ".mov", ".webm", ".m4v", ".mpg", ".mpeg", ".wmv",
@@ -403,3 +405,69 @@ def write_clip(path: str | os.PathLike, frames: Iterable[np.ndarray], annotation
     save_annotation(ann_path, annotation)
     files = sorted(path.glob("*.png")) if suffix == "" else None
     return Clip(path, annotation, n, annotation.fps, (w, h), files)
+
+
+class ClipSummary:
+    """What `summarize_clips` found: clips, frames, minutes, segments per gesture, sizes."""
+
+    def __init__(self, folder: Path, clips: list[Clip]):
+        from .format import GESTURES
+
+        self.folder = folder
+        self.clips = clips
+        self.n_frames = sum(c.n_frames for c in clips)
+        self.minutes = sum(c.duration for c in clips) / 60.0
+        self.segments = {g: 0 for g in GESTURES}
+        self.held_seconds = {g: 0.0 for g in GESTURES}
+        for c in clips:
+            for s in c.annotation.segments:
+                self.segments[s.gesture] += 1
+                self.held_seconds[s.gesture] += len(s) / c.fps
+        self.frame_sizes: dict[tuple[int, int], int] = {}
+        for c in clips:
+            self.frame_sizes[c.frame_size] = self.frame_sizes.get(c.frame_size, 0) + 1
+        self.fps = sorted({c.fps for c in clips})
+        self.without_segments = sum(1 for c in clips if not c.annotation.segments)
+        self.with_boxes = sum(1 for c in clips if c.annotation.boxes)
+
+    def text(self) -> str:
+        sizes = ", ".join(f"{w}x{h} ({n})" for (w, h), n in sorted(self.frame_sizes.items()))
+        lines = [
+            f"{self.folder}: {len(self.clips)} clips, {self.n_frames} frames, "
+            f"{self.minutes:.2f} min; all valid",
+            f"  frame sizes: {sizes}; fps: {', '.join(f'{f:g}' for f in self.fps)}",
+            f"  clips without segments: {self.without_segments}; clips with boxes: "
+            f"{self.with_boxes}",
+            "  segments per gesture:",
+        ]
+        for g, n in self.segments.items():
+            lines.append(f"    {g:<11} {n:4d}  ({self.held_seconds[g]:.1f} s held)")
+        missing = [g for g, n in self.segments.items() if n == 0]
+        if missing:
+            lines.append(f"  note: no segment of {', '.join(missing)}")
+        return "\n".join(lines)
+
+
+def summarize_clips(folder: str | os.PathLike, decode: bool = True) -> ClipSummary:
+    """Validate every clip of ``folder`` (decoding every frame when ``decode``) and summarise.
+
+    Raises
+    ------
+    ClipError
+        With ``.problems`` listing every problem found, each naming its file.
+    """
+    folder = Path(folder)
+    clips = list_clips(folder)
+    problems = []
+    if decode:
+        for clip in clips:
+            try:
+                n = 0
+                for n, _, _ in clip.frames():
+                    pass
+            except ClipError as exc:
+                problems.append(str(exc))
+    if problems:
+        raise ClipError(None, None, problems[0] if len(problems) == 1 else
+                        f"{folder}: {len(problems)} problems", problems=problems)
+    return ClipSummary(folder, clips)

@@ -84,10 +84,9 @@ class Appearance:
         lo = int(np.floor(tone))
         hi = min(lo + 1, len(SKIN_TONES) - 1)
         skin = (1 - (tone - lo)) * SKIN_TONES[lo] + (tone - lo) * SKIN_TONES[hi]
-        # the swatches are of lit skin in photos; the renderer shades, so start darker and
-        # warmer, then jitter hue (olive .. rosy) and saturation
-        skin = _rgb_to_hsv_shift(skin, rng.uniform(-0.025, 0.02), rng.uniform(1.0, 1.5),
-                                 rng.uniform(0.82, 0.95))
+        # jitter hue (olive .. rosy), saturation and lightness around the tone
+        skin = _rgb_to_hsv_shift(skin, rng.uniform(-0.02, 0.02), rng.uniform(0.85, 1.2),
+                                 rng.uniform(0.92, 1.05))
         # palms carry less melanin: lighter and pinker, most visibly on dark skin
         palm = skin + (np.array([0.93, 0.74, 0.66]) - skin) * rng.uniform(0.12, 0.35) * (
             0.5 + tone / 9)

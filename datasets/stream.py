@@ -203,7 +203,7 @@ class GestureStream:
         self.camera = _Camera(np.random.default_rng(r_cam), self.size, effects)
         rs = np.random.default_rng(r_subject)
         # how far the subject holds the hand from the camera: hand height / frame height
-        self._reach = rs.uniform(0.22, 0.5)
+        self._reach = rs.uniform(0.28, 0.6)
         self._side = rs.uniform(-0.6, 0.6)   # where they tend to hold it, left..right
         self.sprites = SpriteBank(self.appearance, rng_seed=self.seed)
         self._holds: list[Hold] = []

@@ -16,6 +16,8 @@ COMMANDS: list[str] = [
     "train-gestures",
     "evaluate-gestures",
     "experiment",
+    "render-clips",
+    "check-clips",
 ]
 
 
