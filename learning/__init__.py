@@ -6,6 +6,8 @@ from .credit import CreditAssigner, GammaDelay, UniformDelay
 from .features import RBFFeatures, cartpole_features, dribble_features
 from .sarsa import SARSALambda
 from .tamer import TAMER
+from .experiments import COLUMNS, DESIGNS, ChannelSpec, Design, ExperimentError, PlannedSession, plan_table1, run_sessions
+from .table1 import PAPER_TABLE1, run_table1, write_table1
 from .feedback import (
     FEEDBACK_KINDS,
     Feedback,
@@ -37,4 +39,15 @@ __all__: list[str] = [
     "FeedbackChannel",
     "KeyboardChannel",
     "Signal",
+    "COLUMNS",
+    "DESIGNS",
+    "ChannelSpec",
+    "Design",
+    "ExperimentError",
+    "PlannedSession",
+    "plan_table1",
+    "run_sessions",
+    "PAPER_TABLE1",
+    "run_table1",
+    "write_table1",
 ]
