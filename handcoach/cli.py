@@ -16,8 +16,6 @@ COMMANDS: list[str] = [
     "train-gestures",
     "evaluate-gestures",
     "experiment",
-    "teach",
-    "replay",
     "render-clips",
     "check-clips",
 ]
