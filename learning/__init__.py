@@ -8,6 +8,25 @@ from .sarsa import SARSALambda
 from .tamer import TAMER
 from .experiments import COLUMNS, DESIGNS, ChannelSpec, Design, ExperimentError, PlannedSession, plan_table1, run_sessions
 from .table1 import PAPER_TABLE1, run_table1, write_table1
+from .metrics import average_performance, episodes_to_convergence, episodes_to_threshold, first_episode_reaching
+from .plots import plot_curve
+from .session import (
+    ENVS,
+    EpisodeStats,
+    FeedbackSource,
+    NoSource,
+    Session,
+    SessionConfig,
+    SessionResult,
+    SessionResumeError,
+    TeacherSource,
+    keyboard_channel,
+    load_session_config,
+    run_episode,
+    run_session,
+)
+from .session_io import SessionFolder
+from .teachers import SimulatedTeacher, Traits, subject_traits
 from .feedback import (
     FEEDBACK_KINDS,
     Feedback,
@@ -50,4 +69,26 @@ __all__: list[str] = [
     "PAPER_TABLE1",
     "run_table1",
     "write_table1",
+    "average_performance",
+    "episodes_to_convergence",
+    "episodes_to_threshold",
+    "first_episode_reaching",
+    "plot_curve",
+    "ENVS",
+    "EpisodeStats",
+    "FeedbackSource",
+    "NoSource",
+    "Session",
+    "SessionConfig",
+    "SessionFolder",
+    "SessionResult",
+    "SessionResumeError",
+    "TeacherSource",
+    "keyboard_channel",
+    "load_session_config",
+    "run_episode",
+    "run_session",
+    "SimulatedTeacher",
+    "Traits",
+    "subject_traits",
 ]

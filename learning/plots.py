@@ -54,7 +54,8 @@ def plot_curve(path: str | os.PathLike, returns: Sequence[float], *, title: str 
             ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="best")
-        fig.tight_layout()
+        # Fixed margins: tight_layout costs more than the whole plot.
+        fig.subplots_adjust(left=0.12, right=0.97, bottom=0.14, top=0.9 if title else 0.96)
         tmp = path.with_name(path.name + ".tmp")
         fig.savefig(tmp, format="png")
         os.replace(tmp, path)
