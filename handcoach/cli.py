@@ -16,6 +16,8 @@ COMMANDS: list[str] = [
     "train-gestures",
     "evaluate-gestures",
     "experiment",
+    "teach",
+    "replay",
     "render-clips",
     "check-clips",
 ]
