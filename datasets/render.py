@@ -66,7 +66,7 @@ def schedule(rng: np.random.Generator, gestures, fps: float, approach: float = 0
 
 def render_clip(path: str | os.PathLike, seed: int, size=(320, 240), fps: float = 30.0,
                 gestures=None, no_hand: bool = False, duration: float | None = None,
-                appearance: Appearance | None = None) -> Clip:
+                appearance: Appearance | None = None, hold=(0.5, 2.0)) -> Clip:
     """Render one clip to ``path`` (.mkv, or a folder of PNGs without a suffix).
 
     Parameters
@@ -80,6 +80,8 @@ def render_clip(path: str | os.PathLike, seed: int, size=(320, 240), fps: float 
         A clip of the room only (``duration`` seconds, default 4-8 s), no segments.
     duration : float, optional
         For ``no_hand`` clips; hand clips last as long as their schedule.
+    hold : (min, max) seconds
+        How long each gesture is held, drawn uniformly.
 
     Returns
     -------
@@ -102,7 +104,7 @@ def render_clip(path: str | os.PathLike, seed: int, size=(320, 240), fps: float 
         if unknown:
             raise ValueError(f"Unknown gesture {unknown[0]!r}; expected one of "
                              f"{', '.join(GESTURES)}.")
-        holds, length = schedule(rng, gestures, fps, stream.approach, stream.max_gap)
+        holds, length = schedule(rng, gestures, fps, stream.approach, stream.max_gap, hold)
         for g, start, d in holds:
             stream.show(g, start, d)
     n = max(int(round(length * fps)), 1)
