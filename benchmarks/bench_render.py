@@ -1,0 +1,81 @@
+"""Renderer speed: the streaming GestureStream vs a direct MuJoCo render per frame, and
+render-clips throughput including FFV1 writing.
+
+    python benchmarks/bench_render.py [--frames 900] [--clips 2] [--size 320x240]
+
+Runs on one core (OpenCV and BLAS threads set to 1). Both renderers run in the same process
+one after the other, so their ratio stays meaningful on a shared machine.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(var, "1")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=900)
+    ap.add_argument("--direct-frames", type=int, default=40)
+    ap.add_argument("--clips", type=int, default=2)
+    ap.add_argument("--size", default="320x240")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    w, h = (int(v) for v in args.size.split("x"))
+
+    import cv2
+
+    cv2.setNumThreads(1)
+    from handcoach.datasets import GESTURES, GestureStream, render_clips
+    from handcoach.datasets.hand import POSES, HandModel
+
+    fps = 30.0
+    stream = GestureStream(seed=args.seed, size=(w, h), fps=fps)
+    t0, k = 0.6, 0
+    horizon = args.frames / fps
+    while t0 < horizon:
+        stream.show(GESTURES[k % 5], t0, 1.2)
+        t0 += 1.2 + (0.5 if k % 2 else 1.6)
+        k += 1
+    t = time.perf_counter()
+    for i in range(args.frames):  # first pass renders each sprite once
+        stream.frame(i / fps)
+    first = time.perf_counter() - t
+    t = time.perf_counter()
+    for i in range(args.frames):
+        stream.frame(i / fps)
+    cached = time.perf_counter() - t
+    print(f"GestureStream {w}x{h}: {args.frames / cached:.0f} frames/s with cached sprites "
+          f"({1000 * cached / args.frames:.2f} ms/frame); first pass including "
+          f"{len(stream.sprites)} sprite renders: {args.frames / first:.0f} frames/s")
+
+    hand = HandModel(size=max(w, h))
+    hand.set_appearance((0.8, 0.6, 0.48), (0.86, 0.66, 0.55), (0.9, 0.75, 0.72), None)
+    names = list(POSES)
+    t = time.perf_counter()
+    for i in range(args.direct_frames):
+        hand.render(POSES[names[i % len(names)]], 90 + (i % 7) * 5, (i % 5) * 5)
+    direct = time.perf_counter() - t
+    print(f"direct MuJoCo render per frame ({max(w, h)}x{max(w, h)}, colour + mask, no "
+          f"compositing): {args.direct_frames / direct:.1f} frames/s "
+          f"({1000 * direct / args.direct_frames:.1f} ms/frame); the stream is "
+          f"{(args.frames / cached) / (args.direct_frames / direct):.0f}x faster")
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        clips = render_clips(tmp, args.clips, seed=args.seed, size=(w, h), fps=fps,
+                             progress=False)
+        spent = time.perf_counter() - t
+        n = sum(c.n_frames for c in clips)
+        size = sum(os.path.getsize(c.path) for c in clips)
+    print(f"render-clips {w}x{h}: {args.clips} clips, {n} frames ({n / fps:.0f} s of video) "
+          f"in {spent:.1f} s = {n / spent:.0f} frames/s, {spent / args.clips:.1f} s/clip, "
+          f"written as FFV1 .mkv ({size / n / 1024:.0f} KiB/frame)")
+
+
+if __name__ == "__main__":
+    main()
