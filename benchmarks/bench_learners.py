@@ -5,8 +5,8 @@
 COACH's target: ``act`` + ``update`` with the 256 cart-pole RBFs <= 20 us per step. Three COACH
 figures: no feedback, a held key (a correction at every step, the worst case), and a 30 %
 feedback rate (a teacher holding the key a third of the time). The other learners are shown for
-comparison. Figures are the best of ``--repeat`` runs (least disturbed by other processes);
-the ratio to the bare dot is the machine-independent part.
+comparison. Figures are thread CPU time, the best of ``--repeat`` runs (least disturbed by
+other processes); the ratio to the bare dot is the machine-independent part.
 """
 from __future__ import annotations
 
@@ -30,11 +30,13 @@ def states(n: int, seed: int = 0) -> np.ndarray:
 
 
 def best_of(fn, repeat: int) -> float:
+    # CPU time of this thread, not wall time: on a shared machine the wall clock also counts
+    # the time other processes held the core.
     times = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(time.thread_time() - t0)
     return min(times)
 
 
@@ -89,7 +91,7 @@ def main(argv=None) -> int:
         ("ACTAMER act+update, evaluation every 10 steps", bench_learner(lambda: ACTAMER(rbf, DT), "evaluation", obs, 10, repeat)),
         ("SARSA(lambda) act+update", bench_learner(lambda: SARSALambda(rbf, DT, levels), None, obs, None, repeat)),
     ]
-    print(f"{n} steps, best of {repeat} (machine shared with other jobs: compare ratios)")
+    print(f"{n} steps, thread CPU time, best of {repeat} (shared machine: compare ratios)")
     print(f"{'':48s} {'us/step':>9s} {'x dot':>7s}")
     for name, us in rows:
         print(f"{name:48s} {us:9.2f} {us / dot_us:7.1f}")

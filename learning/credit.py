@@ -296,8 +296,14 @@ class CreditAssigner:
         """The credited features ``f_cred = sum_k c_k f_k`` for a feedback at ``t_f``.
 
         Zeros when the history is empty (nothing to credit)."""
-        if self._count == 0:
+        n = self._count
+        if n == 0:
             return np.zeros(self.n_features or 0)
+        if self._regular >= n:  # the hot path of `_span`, inlined
+            phase = float(t_f) - self._t_last
+            hit = self._profiles.get(round(phase * 1e9)) or self._profile(phase)
+            a = self._pos
+            return hit[2] @ self._buf[a + hit[0]: a + hit[1]]
         rows, c = self._span(t_f)
         return c @ rows
 

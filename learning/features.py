@@ -21,6 +21,7 @@ features are already exactly one-hot; NaN observations raise ValueError.
 """
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -106,14 +107,32 @@ class RBFFeatures:
             self._inv_s[d, : c.size] = 1.0 / s
             self._pad[d, c.size:] = -np.inf
         self._ragged = bool(np.isinf(self._pad).any())
-        self._inv_s_half = self._inv_s * np.sqrt(0.5)
         self._ones = np.ones(k)
         self._lo = np.array([c.min() - _CLIP_SIGMAS * s.max() for c, s in zip(centres, widths)])
         self._hi = np.array([c.max() + _CLIP_SIGMAS * s.max() for c, s in zip(centres, widths)])
-        # The fast path's domain: within 10 sigmas of the grid nothing underflows (exp(-50) per
-        # dimension at worst; the product of the sums is checked too).
-        self._lo_fast = [c.min() - 10.0 * s.min() for c, s in zip(centres, widths)]
-        self._hi_fast = [c.max() + 10.0 * s.min() for c, s in zip(centres, widths)]
+        # Fast path (see `_one`): exp(-(x - c)^2 / (2 s^2)) up to a per-dimension factor that the
+        # normalisation removes, = exp(x B + G) with B = (c - m) / s^2, G = (m^2 - c^2) / (2 s^2)
+        # and m the grid's middle: one multiply-add per centre instead of subtract, scale,
+        # square, negate. Its domain: within 10 sigmas of the grid (the nearest centre's term
+        # stays above exp(-50)) and within sqrt(1200) sigmas of m (no term above exp(600)).
+        self._B = np.zeros((n_dims, k))
+        self._G = np.zeros((n_dims, k))
+        self._lo_fast, self._hi_fast = [], []
+        # A grid far from the origin (|m| >> s) would lose digits to cancellation in x B + G:
+        # there x is first shifted by m (then B = (c - m) / s^2, G = -(c - m)^2 / (2 s^2)).
+        mids = np.array([0.5 * (c.min() + c.max()) for c in centres])
+        self._shift = any(abs(m) > 100.0 * s.min() for m, s in zip(mids, widths))
+        self._mids = mids
+        for d, (c, s) in enumerate(zip(centres, widths)):
+            mid = mids[d]
+            self._B[d, : c.size] = (c - mid) / s**2
+            if self._shift:
+                self._G[d, : c.size] = -((c - mid) ** 2) / (2 * s**2)
+            else:
+                self._G[d, : c.size] = (mid**2 - c**2) / (2 * s**2)
+            half = min(0.5 * (c.max() - c.min()) + 10.0 * s.min(), math.sqrt(1200.0) * s.min())
+            self._lo_fast.append(float(mid - half))
+            self._hi_fast.append(float(mid + half))
         # Preallocated buffers and views for `_outer_fast` (which is why one RBFFeatures must
         # not be called from two threads at once; make one per thread).
         self._buf = np.empty((n_dims, k))
@@ -122,6 +141,9 @@ class RBFFeatures:
             out = np.empty((k, k))
             self._pairs.append((out, self._buf[i, :, None], self._buf[i + 1]))
         self._pair_flat = [out.reshape(-1) for out, _, _ in self._pairs]
+        if self._pairs:
+            self._col0 = self._pair_flat[0].reshape(-1, 1)
+            self._chain = self._pair_flat[1:] + ([self._buf[-1]] if n_dims % 2 else [])
 
     # ------------------------------------------------------------------ computing
     def __call__(self, obs) -> np.ndarray:
@@ -160,8 +182,8 @@ class RBFFeatures:
         return m
 
     def _one(self, x: np.ndarray) -> np.ndarray:
-        # Hot path (once per control step, ~10 numpy calls into preallocated buffers): plain
-        # exponentials, the normalisation folded into one scalar on the smallest factor. Only
+        # Hot path (once per control step, ~8 numpy calls into preallocated buffers): the
+        # exponentials of `_B`, `_G`, the normalisation folded into one scalar. Only
         # when the state is far off the grid (a dimension's memberships could underflow), not
         # finite, or the grid is ragged does it take the shifted, clipped path of `memberships`.
         if not self._ragged:
@@ -170,16 +192,16 @@ class RBFFeatures:
                     break
             else:
                 buf = self._buf
-                np.subtract(x[:, None], self._c, out=buf)
-                np.multiply(buf, self._inv_s_half, out=buf)
-                np.multiply(buf, buf, out=buf)
-                np.negative(buf, out=buf)
+                if self._shift:
+                    x = x - self._mids
+                np.multiply(x[:, None], self._B, out=buf)
+                np.add(buf, self._G, out=buf)
                 np.exp(buf, out=buf)
                 sums = (buf @ self._ones).tolist()
                 scale = 1.0
                 for v in sums:
                     scale *= v
-                if scale >= 1e-250:
+                if 1e-250 <= scale <= 1e250:
                     return self._outer_fast(1.0 / scale)
         if np.isnan(x).any():
             raise ValueError(f"RBFFeatures: the observation contains NaN: {x.tolist()}.")
@@ -189,18 +211,16 @@ class RBFFeatures:
         """Outer product of the rows of ``self._buf`` times ``scale``, as a fresh vector."""
         if self.n_dims == 1:
             return self._buf[0] * scale
-        pairs = self._pairs
-        for out, a, b in pairs:
+        for out, a, b in self._pairs:
             np.multiply(a, b, out=out)
-        first = pairs[0][0]
+        first = self._pair_flat[0]
         np.multiply(first, scale, out=first)
-        f = self._pair_flat[0]
-        for g in self._pair_flat[1:]:
+        rest = self._chain
+        if not rest:
+            return first.copy()  # d == 2: the product is still the preallocated buffer
+        f = np.multiply(self._col0, rest[0]).reshape(-1)
+        for g in rest[1:]:
             f = np.multiply(f.reshape(-1, 1), g).reshape(-1)
-        if self.n_dims % 2:
-            f = np.multiply(f.reshape(-1, 1), self._buf[-1]).reshape(-1)
-        if len(self._pair_flat) == 1 and self.n_dims == 2:
-            return f.copy()  # f is still the preallocated buffer
         return f
 
     def _outer(self, m: np.ndarray) -> np.ndarray:

@@ -110,3 +110,17 @@ def test_fast_path_equals_the_shifted_path_near_and_far_and_never_aliases(shape)
             np.testing.assert_allclose(rbf(x), expected, atol=1e-14)
     a, b = rbf(np.zeros(len(shape))), rbf(np.ones(len(shape)))
     assert not np.shares_memory(a, b)
+
+
+def test_grid_far_from_the_origin_keeps_its_precision():
+    rbf = RBFFeatures([[1000.0, 1000.01, 1000.02]], sigmas=0.01)
+    x = np.array([1000.013])
+    g = np.exp(-0.5 * ((x[0] - np.array([1000.0, 1000.01, 1000.02])) / 0.01) ** 2)
+    np.testing.assert_allclose(rbf(x), g / g.sum(), rtol=1e-9)
+
+
+def test_wide_grid_edges_match_the_shifted_path():
+    rbf = RBFFeatures([np.linspace(0.0, 99.0, 100)], sigmas=1.0)
+    for v in (0.0, 3.3, 50.5, 97.2, 99.0, 104.0, -8.0):
+        x = np.array([v])
+        np.testing.assert_allclose(rbf(x), rbf._outer(rbf.memberships(x)), atol=1e-12)
