@@ -15,7 +15,8 @@ assigner, f_cred = sum_k c_k f_k (lines 11-14), and then (lines 16-22)
 
 Which H enters alpha: line 19 comes after the v update of line 18 and reads
 ``|v^T f_cred| + bias``, so alpha uses the *updated* v (as COACH-gym does: it recomputes H after
-updating wH). Line 16's pre-update H appears only in the prediction error of line 17.
+updating wH). Line 16's pre-update H appears only in the prediction error of line 17. The code
+gets v_new . f_cred as H + beta (h - H) |f_cred|^2, the same number without a second pass.
 
 ``alpha_max`` is not in the paper; COACH-gym caps alpha at 1 (with bias 0.05 and |H| <= ~1 the
 cap rarely binds). Set ``alpha_max=inf`` for Algorithm 1 without the cap.
@@ -167,7 +168,10 @@ class COACH(LearnerBase):
         advice alone); a NaN action still raises, as it means a broken session.
         """
         f = self._features(obs)
-        if action is not None and action is not self._last_action:  # ours: already clean
+        if action is self._last_action:  # ours: right shape; only a caller's edit can spoil it
+            if not all(map(math.isfinite, action.tolist())):
+                check_action(action, self.action_dim, "COACH")
+        elif action is not None:
             a = np.asarray(action, dtype=np.float64)
             if a.size != self.action_dim or not math.isfinite(float(a.sum())):
                 check_action(action, self.action_dim, "COACH")

@@ -196,3 +196,11 @@ def test_load_rejects_corrupt_nan_and_foreign_files_naming_them(tmp_path):
         load_learner(tmp_path / "s")
     with pytest.raises(LearnerFileError, match="nothere"):
         load_learner(tmp_path / "nothere")
+
+
+def test_a_returned_action_spoiled_by_the_caller_still_raises():
+    c = one_hot_coach()
+    a = c.act(np.array([0.0]))
+    a[0] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        c.update(np.array([0.0]), a, 0.0, [], None, False, 0.0)
