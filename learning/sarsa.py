@@ -92,6 +92,7 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
         self.episodes_ = 0
         self._next: tuple[bytes, int] | None = None  # (obs key, a') chosen in the last update
         self._last: tuple[bytes, int] | None = None  # (obs key, a) returned by the last act
+        self._cache: dict[bytes, np.ndarray] = {}
 
     @classmethod
     def from_env(cls, env, **params) -> "SARSALambda":
@@ -117,6 +118,17 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
             return int(self.rng_.integers(self.n_actions))
         return greedy(self.w_ @ f, self.rng_)
 
+    def _feat(self, x: np.ndarray, key: bytes) -> np.ndarray:
+        """f(x), remembered for the two latest states (s' of an update is s of the next act)."""
+        cache = self._cache
+        f = cache.get(key)
+        if f is None:
+            f = self.features(x)
+            if len(cache) >= 2:
+                cache.clear()
+            cache[key] = f
+        return f
+
     def values(self, obs) -> np.ndarray:
         """Q(s, a_i) for every level."""
         return self.w_ @ self.features(np.asarray(obs, dtype=np.float64).reshape(-1))
@@ -128,7 +140,7 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
         if self._next is not None and self._next[0] == key:
             i = self._next[1]
         else:
-            i = self._choose(self.features(x))
+            i = self._choose(self._feat(x, key))
         self._next = None
         self._last = (key, i)
         return self.actions[i].copy()
@@ -138,12 +150,12 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
                terminated: bool = False, t: float = 0.0) -> None:
         """One SARSA(lambda) step; ``feedback`` is ignored (autonomous learner)."""
         x = np.asarray(obs, dtype=np.float64).reshape(-1)
-        f = self.features(x)
+        key = x.tobytes()
+        f = self._feat(x, key)
         a = check_action(action, self.action_dim, "SARSALambda")
         r = float(reward)
         if not math.isfinite(r):
             raise ValueError(f"SARSALambda: the reward must be finite. Got {reward!r}.")
-        key = x.tobytes()
         if self._last is not None and self._last[0] == key and np.array_equal(self.actions[self._last[1]], a):
             i = self._last[1]
         else:
@@ -156,16 +168,18 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
             self._next = None
         else:
             x2 = np.asarray(next_obs, dtype=np.float64).reshape(-1)
-            f2 = self.features(x2)
+            key2 = x2.tobytes()
+            f2 = self._feat(x2, key2)
             j = self._choose(f2)
             target = r + self.gamma * float(self.w_[j] @ f2)
-            self._next = (x2.tobytes(), j)
+            self._next = (key2, j)
         self.w_ += (self.alpha * (target - q)) * self.traces_
 
     def end_episode(self) -> None:
         """Clear the traces and decay epsilon."""
         self.traces_.fill(0.0)
         self._next = self._last = None
+        self._cache.clear()
         self.episodes_ += 1
 
     # ------------------------------------------------------------------ persistence
