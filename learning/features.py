@@ -11,13 +11,17 @@ of normalised per-dimension memberships, which is what is computed (16 exponenti
 256 for cart-pole).
 
 Far outside the grid every Gaussian underflows to 0 and the plain normalisation would be 0/0.
-Instead each dimension's memberships are computed relative to the nearest centre's (a
-log-sum-exp shift), so the nearest centre always has membership 1 before normalising: the
-features stay a proper partition of unity and tend to the one-hot vector of the nearest grid
-node, never NaN. (COACH-gym adds 1e-10 to each membership for the same purpose; on the grid the
-two agree to ~1e-10, off the grid ours keeps the nearest node's direction rather than going
-uniform.) Infinite observations are clipped to a million sigmas beyond the grid, where the
-features are already exactly one-hot; NaN observations raise ValueError.
+There each dimension's memberships are computed relative to the nearest centre's (a log-sum-exp
+shift), so the nearest centre always has membership 1 before normalising: the features stay a
+proper partition of unity and tend to the one-hot vector of the nearest grid node, never NaN.
+(COACH-gym adds 1e-10 to each membership for the same purpose; on the grid the two agree to
+~1e-10, off the grid ours keeps the nearest node's direction rather than going uniform.)
+Infinite observations are clipped to a million sigmas beyond the grid, where the features are
+already exactly one-hot; NaN observations raise ValueError. Near the grid (the usual case) a
+cheaper form of the same numbers is used, see `RBFFeatures._one`.
+
+One `RBFFeatures` object computes into preallocated buffers: do not call the same object from
+two threads at once (each learner builds its own).
 """
 from __future__ import annotations
 
