@@ -311,13 +311,13 @@ class CreditAssigner:
         """Credited features split by tag: row ``a`` is ``sum_{k: tag_k = a} c_k f_k``.
 
         Returns an ``(n_tags, n_features)`` array (TAMER: one row per discrete action)."""
-        out = np.zeros((n_tags, self.n_features or 0))
         if self._count == 0:
-            return out
+            return np.zeros((n_tags, self.n_features or 0))
         c, _, tags = self.weights(t_f)
         rows = self._buf[self._window()][self.capacity - self._count:]
-        np.add.at(out, tags, c[:, None] * rows)
-        return out
+        split = np.zeros((n_tags, c.size))  # one-hot of the tags, weighted by the credit
+        split[tags, np.arange(c.size)] = c
+        return split @ rows
 
     def _span(self, t_f: float) -> tuple[np.ndarray, np.ndarray]:
         """(rows, weights) over the steps with non-zero credit; cached profile when regular."""
