@@ -1,18 +1,7 @@
 """Teaching sessions: env + learner + feedback source + seed -> a session folder, written as it goes.
 
-The step loop (:func:`run_episode`) is small and knows nothing of where feedback comes from: a
-:class:`FeedbackSource` is told what the agent did at each step and puts whatever feedback
-exists by then on the bus. :class:`TeacherSource` is a simulated teacher speaking through a
-channel (keyboard by default; a ``channel_factory`` plugs in the camera channel of
-``handcoach.gestures``); a video replay with a recogniser is another source.
-
-Each control step k of an episode, at session time ``t = t0 + k * dt``::
-
-    a = learner.act(obs)
-    next_obs, r, terminated, truncated, info = env.step(a)
-    source.step(t, obs, a)                 # teacher -> channel -> bus
-    taken = bus.take(until=t + dt)         # everything said before the step ends
-    learner.update(obs, a, r, taken, next_obs, terminated, t)
+The step loop (:func:`~handcoach.learning.loop.run_episode`) and the feedback sources live in
+:mod:`handcoach.learning.loop`; this module wires them into a session written to disk.
 
 The session folder (see :mod:`handcoach.learning.session_io` for the formats)::
 
@@ -33,11 +22,20 @@ import math
 import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Callable, Protocol, runtime_checkable
+from typing import Callable
 
 import numpy as np
 
-from .feedback import FeedbackBus, FeedbackChannel, KeyboardChannel
+from .feedback import FeedbackBus
+from .loop import (
+    ChannelFactory,
+    EpisodeStats,
+    FeedbackSource,
+    NoSource,
+    TeacherSource,
+    keyboard_channel,
+    run_episode,
+)
 from .metrics import average_performance, episodes_to_convergence, episodes_to_threshold
 from .session_io import (
     EPISODE_COLUMNS,
@@ -186,185 +184,6 @@ def episode_seeds(seed: int, episode: int) -> dict[str, np.random.SeedSequence]:
         seed, spawn_key=(episode,)
     ).spawn(4)
     return {"env": env_ss, "teacher": teacher_ss, "channel": channel_ss, "learner": learner_ss}
-
-
-# ----------------------------------------------------------------------------- feedback sources
-@runtime_checkable
-class FeedbackSource(Protocol):
-    """Where a session's feedback comes from; the step loop calls it once per control step.
-
-    ``step(t, obs, action)`` is told that the agent, in ``obs``, took ``action`` at session time
-    ``t`` (the step lasts ``dt``); it publishes on the bus every feedback given up to ``t + dt``
-    (a simulated teacher: its signal through a channel; a video replay: the recogniser's
-    events for the frames up to then).
-    """
-
-    def start_episode(self, episode: int, seeds: dict[str, np.random.SeedSequence], t0: float) -> None:
-        ...
-
-    def step(self, t: float, obs: np.ndarray, action: np.ndarray) -> None:
-        ...
-
-    def end_episode(self) -> None:
-        ...
-
-
-class NoSource:
-    """No feedback at all (SARSA, or a learner that listens to nothing)."""
-
-    def start_episode(self, episode, seeds, t0):
-        pass
-
-    def step(self, t, obs, action):
-        pass
-
-    def end_episode(self):
-        pass
-
-
-ChannelFactory = Callable[[FeedbackBus, np.random.SeedSequence], FeedbackChannel]
-"""``factory(bus, seed_sequence) -> FeedbackChannel``; called at the start of every episode."""
-
-
-def keyboard_channel(bus: FeedbackBus, seeds: np.random.SeedSequence | None = None) -> KeyboardChannel:
-    """The default channel factory: a `KeyboardChannel` publishing as source "teacher"."""
-    return KeyboardChannel(bus, source="teacher")
-
-
-class TeacherSource:
-    """A simulated teacher speaking through a channel (keyboard or camera).
-
-    Parameters
-    ----------
-    teacher : SimulatedTeacher
-    bus : FeedbackBus
-    learner_kind : {"correction", "evaluation", None}
-        What the learner listens to; the teacher gives that kind of feedback.
-    channel_factory : callable, default `keyboard_channel`
-        ``factory(bus, seed_sequence) -> FeedbackChannel``, one channel per episode.
-    """
-
-    def __init__(self, teacher: SimulatedTeacher, bus: FeedbackBus, learner_kind: str | None,
-                 channel_factory: ChannelFactory | None = None):
-        self.teacher = teacher
-        self.bus = bus
-        self.learner_kind = learner_kind
-        self.channel_factory = channel_factory or keyboard_channel
-        self.channel: FeedbackChannel | None = None
-
-    def start_episode(self, episode, seeds, t0):
-        self.teacher.reset(np.random.default_rng(seeds["teacher"]))
-        self.channel = self.channel_factory(self.bus, seeds["channel"])
-        # Bound once: these run 50 times a simulated second.
-        self._signal = self.teacher.signal
-        self._send = self.channel.send
-
-    def step(self, t, obs, action):
-        self._send(t, self._signal(t, obs, action, self.learner_kind))
-
-    def end_episode(self):
-        if self.channel is not None:
-            self.channel.close()
-            self.channel = None
-
-
-# ----------------------------------------------------------------------------- the step loop
-@dataclass
-class EpisodeStats:
-    """What one episode did (a row of episodes.csv, plus the clock)."""
-
-    episode: int
-    steps: int = 0
-    ret: float = 0.0
-    feedbacks: int = 0
-    positive: int = 0
-    negative: int = 0
-    terminated: bool = False
-    t_start: float = 0.0
-    t_end: float = 0.0
-
-    @property
-    def mean_reward(self) -> float:
-        return self.ret / self.steps if self.steps else 0.0
-
-    def row(self) -> dict:
-        return {
-            "episode": self.episode,
-            "steps": self.steps,
-            "return": self.ret,
-            "feedbacks": self.feedbacks,
-            "mean_reward": self.mean_reward,
-            "positive": self.positive,
-            "negative": self.negative,
-            "terminated": int(self.terminated),
-            "t_start": self.t_start,
-            "t_end": self.t_end,
-        }
-
-
-def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_seed: int | None,
-                t0: float, dt: float, max_steps: int | None = None,
-                on_feedback: Callable | None = None) -> EpisodeStats:
-    """Run one episode: act, step the env, let the source speak, take feedback, update.
-
-    Parameters
-    ----------
-    env : gymnasium.Env
-    learner : Learner
-    bus : FeedbackBus
-        The bus the source publishes on; events left on it at the end are dropped.
-    source : FeedbackSource
-        Already started for this episode (``source.start_episode``).
-    episode : int
-        Episode number, for the stats and ``on_feedback``.
-    env_seed : int or None
-        ``env.reset(seed=...)``.
-    t0, dt : float
-        Session time of the first step, and the control period (s).
-    max_steps : int, optional
-        Stop after this many steps even if the env has not ended the episode.
-    on_feedback : callable, optional
-        ``on_feedback(episode, step, taken)`` for every step that took feedback (the event log).
-
-    Returns
-    -------
-    EpisodeStats
-    """
-    stats = EpisodeStats(episode=episode, t_start=t0)
-    obs, _ = env.reset(seed=env_seed)
-    act, update, env_step, take, src_step = learner.act, learner.update, env.step, bus.take, source.step
-    cap = max_steps if max_steps is not None else math.inf
-    ret = 0.0
-    n_fb = n_pos = n_neg = 0
-    k = 0
-    terminated = False
-    while k < cap:
-        t = t0 + k * dt
-        action = act(obs)
-        next_obs, reward, terminated, truncated, _ = env_step(action)
-        src_step(t, obs, action)
-        taken = take(t + dt)
-        if taken:
-            n_fb += len(taken)
-            for fb in taken:
-                if fb.value > 0:
-                    n_pos += 1
-                else:
-                    n_neg += 1
-            if on_feedback is not None:
-                on_feedback(episode, k, taken)
-        update(obs, action, reward, taken, next_obs, terminated, t)
-        ret += reward
-        obs = next_obs
-        k += 1
-        if terminated or truncated:
-            break
-    learner.end_episode()
-    bus.take(math.inf)  # what arrives after the episode's last step belongs to no step
-    stats.steps, stats.ret, stats.feedbacks = k, float(ret), n_fb
-    stats.positive, stats.negative, stats.terminated = n_pos, n_neg, bool(terminated)
-    stats.t_end = t0 + k * dt
-    return stats
 
 
 # ----------------------------------------------------------------------------- sessions
