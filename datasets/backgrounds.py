@@ -106,8 +106,13 @@ class Scene:
         w, h = self.size
         self.kind = str(rng.choice(["office", "living-room", "lab", "plain-wall", "outdoor"]))
         img = self._room(rng, w, h)
+        # surfaces are never flat in a photo: fine grain and mid-scale mottling everywhere
+        img *= 1 + 0.04 * _smooth_noise(rng, h, w, (h // 3, w // 3))
+        img += rng.normal(0, 2.5, (h, w, 1))
         self.static = np.clip(img, 0, 255).astype(np.uint8)
-        self.static = cv2.GaussianBlur(self.static, (3, 3), rng.uniform(0.3, 1.0))
+        # the camera focuses on the person and hand; the room behind is a little soft
+        sigma = rng.uniform(0.5, 1.8)
+        self.static = cv2.GaussianBlur(self.static, (0, 0), sigma)
         self.person = None
         if person:
             tone = skin_bgr if skin_bgr is not None else SKIN_TONES[rng.integers(10)][::-1] * 255
@@ -260,6 +265,15 @@ class Scene:
             for sx in (-1, 1):
                 cv2.circle(rgb, (cx + sx * head_w // 5, ey), head_w // 8, (20, 20, 20), 1,
                            cv2.LINE_AA)
+        if hair is not None and rng.uniform() < 0.4:  # longer hair down the sides
+            for sx in (-1, 1):
+                cv2.ellipse(rgb, (cx + sx * head_w // 2, cy + head_h // 4), (head_w // 6,
+                            int(head_h * 0.6)), 0, 0, 360, hair.tolist(), -1, cv2.LINE_AA)
+                cv2.ellipse(alpha, (cx + sx * head_w // 2, cy + head_h // 4), (head_w // 6,
+                            int(head_h * 0.6)), 0, 0, 360, 1.0, -1, cv2.LINE_AA)
+        rgb = cv2.GaussianBlur(rgb.astype(np.float32), (0, 0), 0.8)
+        rgb *= 1 + 0.05 * _smooth_noise(rng, ph, pw, (max(ph // 8, 2), max(pw // 8, 2)))
+        alpha = cv2.GaussianBlur(alpha, (0, 0), 0.8)
         x = int(rng.uniform(0.05, 0.95) * w - pw / 2)
         y = int(h - ph + rng.uniform(0.0, 0.25) * ph)
         sway = rng.uniform(1.0, 6.0)

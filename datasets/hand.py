@@ -190,7 +190,7 @@ class HandModel:
         m.light_diffuse[self._key_light] = np.asarray(tint) * key
         m.light_diffuse[self._fill_light] = np.asarray(tint) * fill
         m.vis.headlight.ambient[:] = ambient
-        m.vis.headlight.diffuse[:] = 0.25 * fill
+        m.vis.headlight.diffuse[:] = 0.3
 
     def _setup(self, angles: dict[str, float], azimuth: float, elevation: float):
         mj = self._mj
@@ -210,6 +210,7 @@ class HandModel:
         opt.geomgroup[0] = 1
         opt.geomgroup[1] = 1  # the bare forearm (between wrist and sleeve, if any)
         opt.geomgroup[2] = 1 if getattr(self, "_show_sleeve", False) else 0
+        opt.sitegroup[:] = 0  # landmarks are for projection, not to be drawn
         self._renderer.update_scene(d, camera=cam, scene_option=opt)
         glcam = self._renderer.scene.camera[0]
         fwd = np.array(glcam.forward, float)

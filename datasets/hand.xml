@@ -108,12 +108,12 @@
         <geom name="thumb_p1" class="skin" fromto="0 0 0 0.0221 -0.018 0.0281" size="0.0135"/>
         <body name="thumb2" pos="0.0221 -0.018 0.0281">
           <joint name="thumb_mcp" axis="0.397 -0.662 -0.636" range="-20 80"/>
-          <geom name="thumb_p2" class="skin" fromto="0 0 0 0.0124 -0.0155 0.0238" size="0.0112"/>
-          <body name="thumb3" pos="0.0124 -0.0155 0.0238">
+          <geom name="thumb_p2" class="skin" fromto="0 0 0 0.0108 -0.0135 0.0208" size="0.0120"/>
+          <body name="thumb3" pos="0.0108 -0.0135 0.0208">
             <joint name="thumb_ip" axis="0.397 -0.662 -0.636" range="-20 85"/>
-            <geom name="thumb_p3" class="skin" fromto="0 0 0 0.0086 -0.0108 0.0166" size="0.0102"/>
-            <geom name="thumb_nail" class="nail" pos="0.0064 -0.0015 0.0152" size="0.0068 0.0027 0.0085" zaxis="0.6 0.7 -0.3"/>
-            <site name="thumb_tip" pos="0.0096 -0.012 0.0185"/>
+            <geom name="thumb_p3" class="skin" fromto="0 0 0 0.0068 -0.0085 0.0131" size="0.0110"/>
+            <geom name="thumb_nail" class="nail" pos="0.0052 0.0004 0.0125" size="0.0072 0.0028 0.0085" zaxis="0.6 0.7 -0.3"/>
+            <site name="thumb_tip" pos="0.0084 -0.0105 0.0162"/>
           </body>
         </body>
       </body>

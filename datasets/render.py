@@ -186,7 +186,7 @@ def render_clips(out: str | os.PathLike, n: int, seed: int = 0, no_hand: int = 0
 
 
 def contact_sheet(path: str | os.PathLike, seed: int = 0, columns: int = 6,
-                  cell=(240, 180)) -> Path:
+                  cell=(200, 150)) -> Path:
     """A PNG grid: each gesture (rows) across skin tones and rooms (columns).
 
     Each cell is a real frame of a `GestureStream` halfway through a hold, at full frame
@@ -215,6 +215,6 @@ def contact_sheet(path: str | os.PathLike, seed: int = 0, columns: int = 6,
         cv2.putText(sheet, g, (6, 24 + r * cell[1] + cell[1] // 2), cv2.FONT_HERSHEY_SIMPLEX,
                     0.5, (0, 0, 0), 1, cv2.LINE_AA)
     path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), sheet):
+    if not cv2.imwrite(str(path), sheet, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
         raise OSError(f"{path}: cannot write the contact sheet.")
     return path

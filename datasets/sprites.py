@@ -108,8 +108,8 @@ class Appearance:
             sleeve=None if sleeve is None else tuple(float(v) for v in sleeve),
             sleeve_start=float(rng.uniform(0.05, 0.2)), left=bool(rng.uniform() < 0.3),
             hand_scale=float(rng.uniform(0.85, 1.15)),
-            key_light=tuple(float(v) for v in key_dir), key=float(rng.uniform(0.45, 0.85)),
-            fill=float(rng.uniform(0.1, 0.35)), ambient=float(rng.uniform(0.2, 0.42)),
+            key_light=tuple(float(v) for v in key_dir), key=float(rng.uniform(0.55, 0.95)),
+            fill=float(rng.uniform(0.1, 0.35)), ambient=float(rng.uniform(0.3, 0.5)),
             tint=tuple(float(v) for v in tint), tone_index=float(tone))
 
     def describe(self) -> dict:
@@ -133,6 +133,7 @@ class Sprite:
     hand_box: tuple[float, float, float, float]  # x0, y0, x1, y1 of the hand mask
     touches: tuple[bool, bool, bool, bool]
     arm_dir: tuple[float, float]  # unit vector from the palm towards the elbow (crop pixels)
+    arm_len: float                # projected palm-to-arm-landmark distance (0.40 m), pixels
     # where the arm runs off the crop: two end points across it and colours sampled
     # between them (BGR, 0..255); the compositor continues the arm from there
     exit: tuple | None = None
@@ -257,7 +258,8 @@ class SpriteBank:
         arm_dir = tuple(float(c) for c in arm / max(np.hypot(*arm), 1e-6))
         exit_ = _arm_exit(bgr, alpha, touches, arm_dir)
         return Sprite(np.ascontiguousarray(bgra), np.ascontiguousarray(hmask),
-                      lm["palm_centre"], key_angle, hand_box, touches, arm_dir, exit_, pose)
+                      lm["palm_centre"], key_angle, hand_box, touches, arm_dir,
+                      float(np.hypot(*arm)), exit_, pose)
 
 
 def _arm_exit(bgr, alpha, touches, arm_dir, k=6):

@@ -12,6 +12,7 @@ motion blur, the camera's light, white balance, gamma, flicker, noise and compre
 from __future__ import annotations
 
 import bisect
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -144,6 +145,18 @@ class _Camera:
         return img
 
 
+def _strips(img, pa, pb, d, length, colours) -> None:
+    """Fill from segment pa-pb along d for ``length`` px, shaded across by ``colours``."""
+    cv2 = _cv2()
+    k = len(colours)
+    for i in range(k - 1):
+        q0 = pa + (pb - pa) * (i / (k - 1))
+        q1 = pa + (pb - pa) * ((i + 1) / (k - 1))
+        quad = np.array([q0, q1, q1 + length * d, q0 + length * d])
+        cv2.fillConvexPoly(img, np.round(quad * 16).astype(np.int32),
+                           (0.5 * (colours[i] + colours[i + 1])).tolist(), cv2.LINE_AA, shift=4)
+
+
 class GestureStream:
     """A subject in front of a webcam who shows the gestures they are told to, on demand.
 
@@ -252,6 +265,33 @@ class GestureStream:
         self._holds.clear()
         self._starts.clear()
 
+    def set_end(self, hold: Hold, end: float) -> Hold:
+        """Make a scheduled ``hold`` end at ``end`` instead (a live teacher who keeps holding,
+        or lets go): same place and pose, only the end moves. Returns the new hold.
+
+        Raises
+        ------
+        ValueError
+            When ``hold`` is not scheduled, ``end`` is not after its start, or the hold would
+            then overlap the next one.
+        """
+        # identity, not ==: a hold's wobble holds arrays
+        k = next((i for i in range(len(self._holds) - 1, -1, -1) if self._holds[i] is hold), None)
+        if k is None:
+            raise ValueError(f"set_end: the {hold.gesture} hold at {hold.start:.3f} s is not "
+                             "scheduled on this stream.")
+        end = float(end)
+        if not end > hold.start:
+            raise ValueError(f"set_end: the end ({end:.3f} s) must be after the hold's start "
+                             f"({hold.start:.3f} s).")
+        if k + 1 < len(self._holds) and end > self._holds[k + 1].start:
+            nxt = self._holds[k + 1]
+            raise ValueError(f"set_end: ending at {end:.3f} s would overlap the {nxt.gesture} "
+                             f"hold at {nxt.start:.3f} s.")
+        new = dataclasses.replace(hold, end=end)
+        self._holds[k] = new
+        return new
+
     def _make_hold(self, gesture, start, end, rng) -> Hold:
         w, h = self.size
         views = VIEWS[gesture]
@@ -294,8 +334,10 @@ class GestureStream:
         return Hold(gesture, start, end, view, (float(cx), float(cy)), float(angle),
                     float(scale), wobble, entry)
 
-    def _continue_arm(self, img, sprite: Sprite, m: np.ndarray, angle: float) -> None:
-        """Draw the arm on from where it leaves the sprite to beyond the frame's edge."""
+    def _continue_arm(self, img, sprite: Sprite, m: np.ndarray, angle: float,
+                      scale: float) -> None:
+        """Draw the arm on from where it leaves the sprite: forearm to the elbow, then the
+        upper arm down towards the body and out of the frame."""
         cv2 = _cv2()
         a, b, colours = sprite.exit
         ca, sa = np.cos(np.radians(angle)), np.sin(np.radians(angle))
@@ -303,15 +345,24 @@ class GestureStream:
         d = np.array([ax * ca + ay * sa, -ax * sa + ay * ca])
         pa = m @ np.array([a[0], a[1], 1.0]) - 1.5 * d
         pb = m @ np.array([b[0], b[1], 1.0]) - 1.5 * d
-        far = 2.0 * sum(self.size)
-        k = len(colours)
-        for i in range(k - 1):
-            q0 = pa + (pb - pa) * (i / (k - 1))
-            q1 = pa + (pb - pa) * ((i + 1) / (k - 1))
-            quad = np.array([q0, q1, q1 + far * d, q0 + far * d])
-            cv2.fillConvexPoly(img, np.round(quad * 16).astype(np.int32),
-                               (0.5 * (colours[i] + colours[i + 1])).tolist(), cv2.LINE_AA,
-                               shift=4)
+        palm = m @ np.array([sprite.anchor[0], sprite.anchor[1], 1.0])
+        # the elbow sits about 0.26 m up the forearm (the sprite's arm landmark is at 0.40 m)
+        elbow = palm + 0.65 * sprite.arm_len * scale * d
+        reach = max(float((elbow - 0.5 * (pa + pb)) @ d), 0.0)
+        ea, eb = pa + reach * d, pb + reach * d
+        _strips(img, pa, pb, d, reach + 1.0, colours)
+        up = np.array([0.0, 1.0]) + 0.35 * d  # the upper arm hangs down to the shoulder
+        up /= np.hypot(*up)
+        perp = np.array([-up[1], up[0]])
+        if perp @ (eb - ea) < 0:
+            perp = -perp
+        c = 0.5 * (ea + eb)
+        half = 0.56 * float(np.hypot(*(eb - ea)))
+        if half < 0.5:
+            return
+        cv2.circle(img, tuple(int(v) for v in np.round(c * 16)), int(half * 16),
+                   colours[len(colours) // 2].tolist(), -1, cv2.LINE_AA, shift=4)
+        _strips(img, c - half * perp, c + half * perp, up, 2.0 * sum(self.size), colours)
 
     @staticmethod
     def _hand_extent(sprite: Sprite, angle: float, scale: float):
@@ -414,7 +465,7 @@ class GestureStream:
         m[1, 2] += cy - sprite.anchor[1]
         corners = np.array([[x, y, 1.0] for x in (0.0, sw) for y in (0.0, sh)]) @ m.T
         if sprite.exit is not None:
-            self._continue_arm(img, sprite, m, angle)
+            self._continue_arm(img, sprite, m, angle, scale)
         blur = float(np.hypot(*velocity))
         pad = int(blur) + 2
         x0 = int(max(np.floor(corners[:, 0].min()) - pad, 0))
