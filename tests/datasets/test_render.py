@@ -156,3 +156,17 @@ def test_appearances_span_the_skin_tones_and_both_hands():
     light = Appearance.sample(np.random.default_rng(0), tone=0).skin
     dark = Appearance.sample(np.random.default_rng(0), tone=9).skin
     assert sum(light) > 2 * sum(dark)
+
+
+def test_set_end_extends_or_cuts_a_hold_and_refuses_overlaps():
+    s = GestureStream(seed=2, size=(96, 72), scene=False, effects=False)
+    a = s.show("positive", 1.0, 0.5)
+    s.show("neutral", 3.0, 0.5)
+    a2 = s.set_end(a, 2.0)
+    assert a2.end == 2.0 and s.gesture_at(1.9) == "positive" and s.holds[0] is a2
+    with pytest.raises(ValueError, match="would overlap the neutral hold"):
+        s.set_end(a2, 3.5)
+    with pytest.raises(ValueError, match="not scheduled"):
+        s.set_end(a, 1.2)  # the old object was replaced
+    with pytest.raises(ValueError, match="must be after the hold's start"):
+        s.set_end(a2, 0.5)
