@@ -184,11 +184,13 @@ class PlannedSession:
 
 @dataclass(frozen=True)
 class ChannelSpec:
-    """How to build a channel factory anywhere (a Dask worker too): a dotted path and kwargs.
+    """How to build a session's channel factory anywhere (a Dask worker too): a dotted path and kwargs.
 
-    ``import_module(module).<attr>(**kwargs)`` must return a channel factory,
-    ``factory(bus, seed_sequence) -> FeedbackChannel``. It is plain data, so it pickles and
-    travels to workers, where the heavy parts (a recogniser model, a renderer) are built.
+    ``import_module(module).<attr>(config, **kwargs)`` is called once per session with its
+    `SessionConfig` (subject, seed, env) and must return that session's channel factory,
+    ``factory(bus, seed_sequence) -> FeedbackChannel`` (called once per episode). The spec is
+    plain data, so it pickles and travels to workers, where the heavy parts (a recogniser
+    model, a renderer) are built.
 
     Parameters
     ----------
@@ -210,8 +212,8 @@ class ChannelSpec:
         if not isinstance(self.kwargs, dict):
             raise ValueError(f"The 'kwargs' of ChannelSpec must be a dict. Got {self.kwargs!r} instead.")
 
-    def build(self) -> Callable:
-        """Import the target and call it with the kwargs: the channel factory."""
+    def build(self, config: SessionConfig) -> Callable:
+        """Import the target and call it with ``config`` and the kwargs: the channel factory."""
         module, _, attr = self.target.partition(":")
         try:
             obj = importlib.import_module(module)
@@ -219,9 +221,9 @@ class ChannelSpec:
                 obj = getattr(obj, part)
         except (ImportError, AttributeError) as exc:
             raise ValueError(f"Cannot import the channel factory {self.target!r}: {exc}") from None
-        factory = obj(**self.kwargs)
+        factory = obj(config, **self.kwargs)
         if not callable(factory):
-            raise TypeError(f"{self.target}(**kwargs) must return a callable channel factory. Got {factory!r}.")
+            raise TypeError(f"{self.target}(config, **kwargs) must return a callable channel factory. Got {factory!r}.")
         return factory
 
 
@@ -363,7 +365,7 @@ def _run_one(key: str, config: dict, folder: str, channel: dict | None) -> dict:
         from .session import run_session
 
         cfg = SessionConfig.from_dict(config)
-        factory = ChannelSpec(**channel).build() if channel else None
+        factory = ChannelSpec(**channel).build(cfg) if channel else None
         status = session_status(folder, cfg)
         if status != "done":
             run_session(cfg, folder, channel_factory=factory, resume=status == "partial", progress=False)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 from pathlib import Path
 
@@ -26,8 +27,43 @@ example:
 """
 
 _COLUMNS = ("dribble", "cartpole-keyboard", "cartpole-camera")
-_CAMERA_FACTORY = "handcoach.gestures.camera_channel:channel_factory"
-"""The camera channel of handcoach.gestures, as a dotted path so that Dask workers build it."""
+_CAMERA_FACTORY = "handcoach.commands.experiment:camera_channel_factory"
+"""The camera column's channel, as a dotted path so that joblib and Dask workers build it."""
+
+
+@functools.lru_cache(maxsize=2)
+def _load_model(path: str):
+    from handcoach.gestures import load_model
+
+    return load_model(path)  # once per worker process, not once per session
+
+
+def camera_channel_factory(config, model: str, size=(320, 240), fps: float = 30.0):
+    """The channel factory of one camera session: the subject's `CameraStudio`.
+
+    One studio per session (one person in one room, seeded by the session seed and the
+    subject); its ``channel`` method gives each episode its `CameraChannel`.
+
+    Parameters
+    ----------
+    config : SessionConfig
+        The session (subject, seed, env).
+    model : str
+        Path of the gesture recogniser model (`handcoach train-gestures`).
+    size, fps
+        The simulated webcam.
+    """
+    import gymnasium as gym
+
+    import handcoach.sims  # noqa: F401  (registers the envs)
+    from handcoach.gestures.camera_channel import CameraStudio
+
+    env = gym.make(config.env_id, disable_env_checker=True)
+    dt = float(env.unwrapped.dt)
+    env.close()
+    studio = CameraStudio(_load_model(model), dt, subject=config.subject or 0, seed=config.seed,
+                          size=tuple(size), fps=float(fps))
+    return studio.channel
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,31 +84,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Dask distributed scheduler address (tcp://host:8786); its workers must "
                              "see DIR at the same path and have handcoach installed")
     parser.add_argument("--gestures", type=Path, metavar="MODEL",
-                        help="gesture recogniser model for the camera column (default: the one "
-                             "handcoach.gestures' camera channel uses by default)")
+                        help="gesture recogniser model (from `handcoach train-gestures`) for the "
+                             "cartpole-camera column; without it that column is left out")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
-def _camera_spec(args):
-    """The ChannelSpec of the hand-gesture column (None when the gestures part cannot build it)."""
-    import importlib
-
+def _camera_spec(model: Path):
+    """The ChannelSpec of the hand-gesture column, the model checked here rather than on a worker."""
+    from handcoach.gestures import load_model
     from handcoach.learning.experiments import ChannelSpec
 
-    module, _, attr = _CAMERA_FACTORY.partition(":")
-    try:
-        getattr(importlib.import_module(module), attr)
-    except (ImportError, AttributeError) as exc:
-        raise ValueError(
-            f"The cart-pole camera column needs {_CAMERA_FACTORY} ({exc}); leave it out with "
-            "--columns dribble cartpole-keyboard."
-        ) from None
-    kwargs = {}
-    if args.gestures is not None:
-        if not args.gestures.is_file():
-            raise FileNotFoundError(f"--gestures {args.gestures}: no such model file.")
-        kwargs["model"] = str(args.gestures.resolve())
-    return ChannelSpec(_CAMERA_FACTORY, kwargs)
+    if not model.is_file():
+        raise FileNotFoundError(f"--gestures {model}: no such model file.")
+    load_model(model)  # a clear error now (not a model, corrupt) instead of one per session
+    return ChannelSpec(_CAMERA_FACTORY, {"model": str(model.resolve())})
 
 
 def run(args) -> int:
@@ -83,10 +108,18 @@ def run(args) -> int:
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     if workers < 1:
         raise ValueError(f"--workers must be >= 1. Got {workers} instead.")
-    columns = list(args.columns or _COLUMNS)
-    channels = {}
-    if "cartpole-camera" in columns:
-        channels["camera"] = _camera_spec(args)
+    if args.columns:
+        columns = list(dict.fromkeys(args.columns))
+        if "cartpole-camera" in columns and args.gestures is None:
+            raise ValueError(
+                "The cartpole-camera column needs --gestures MODEL (render clips with "
+                "`handcoach render-clips`, train with `handcoach train-gestures`).")
+    else:
+        columns = list(_COLUMNS if args.gestures is not None else _COLUMNS[:2])
+        if args.gestures is None:
+            print("handcoach experiment: the cartpole-camera column needs --gestures MODEL; "
+                  "running dribble and cartpole-keyboard.")
+    channels = {"camera": _camera_spec(args.gestures)} if "cartpole-camera" in columns else {}
     try:
         result = run_table1(args.out, design, columns=columns, channels=channels, workers=workers,
                             scheduler=args.scheduler, progress=not args.quiet)

@@ -97,12 +97,14 @@ def test_design_round_trips_through_a_dict():
 
 
 def test_channel_spec_builds_its_factory_and_names_a_bad_target():
-    spec = ChannelSpec("functools:lru_cache", {"maxsize": 2})
-    assert callable(spec.build())
+    spec = ChannelSpec("builtins:dict", {"extra": 1})
+    with pytest.raises(TypeError, match=r"builtins:dict\(config, \*\*kwargs\) must return a callable"):
+        spec.build({"subject": 0})
+    assert callable(ChannelSpec("functools:partial", {}).build(print))
     with pytest.raises(ValueError, match="must be 'package.module:attribute'. Got 'nocolon'"):
         ChannelSpec("nocolon")
     with pytest.raises(ValueError, match="Cannot import the channel factory 'no_such_module_x:f'"):
-        ChannelSpec("no_such_module_x:f").build()
+        ChannelSpec("no_such_module_x:f").build(None)
 
 
 def test_columns_are_the_papers_three():

@@ -73,7 +73,7 @@ def test_joblib_workers_and_a_dask_cluster_give_the_same_table(inline_run, tmp_p
     run_sessions(plan, tmp_path / "joblib", workers=2, progress=False)
     write_table1(tmp_path / "joblib", plan)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=None, local_directory=str(tmp_path / "dask-scratch")) as cluster:
         run_sessions(plan, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
     write_table1(tmp_path / "dask", plan)
     expected = (out / "table1.csv").read_text()
@@ -123,10 +123,11 @@ STAND_IN = textwrap.dedent('''
         def close(self):
             pass
 
-    def late_factory(lag=0.1):
+    def late_factory(config, lag=0.1):
+        assert config.channel == "camera" and config.subject == 0
         return lambda bus, seeds: LateChannel(bus, lag)
 
-    def broken_factory():
+    def broken_factory(config):
         def make(bus, seeds):
             raise RuntimeError("camera unplugged")
         return make
