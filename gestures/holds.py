@@ -25,20 +25,30 @@ __all__ = ["StillnessConfig", "StillnessMeter", "HeldSegment", "tighten", "still
 
 @dataclass(frozen=True)
 class StillnessConfig:
-    """When a tracked hand counts as held still, and how far a hold may stray from its prompt."""
+    """How holds are found in a prompted recording, and how far they may stray from a prompt."""
 
-    max_speed: float = 0.5
-    """Largest box motion (centre or size change, in box sizes per second) of a held hand."""
-    max_changed: float = 0.04
-    """Largest fraction of the box's pixels that may change between frames (moving fingers)."""
-    pixel_threshold: int = 18
-    """Colour change between frames above which a hand pixel counts as changed."""
+    pixel_threshold: float = 15.0
+    """Grey-level change between frames above which a pixel counts as moving."""
     foreground_threshold: float = 30.0
     """Colour difference from the resting background above which a pixel is hand (or arm)."""
+    still_fraction: float = 0.3
+    """A frame is still when its motion is below ``low + still_fraction * (peak - low)`` of its
+    prompt's window (``low``: the window's 20th percentile; ``peak``: its maximum), so the
+    threshold adapts to the camera's noise and to how large the hand is in the picture."""
+    break_fraction: float = 0.6
+    """Motion above ``low + break_fraction * (peak - low)`` always ends a hold."""
+    break_frames: int = 3
+    """Motion above the still threshold for this many frames in a row ends a hold."""
+    min_motion: float = 0.01
+    """A window whose motion peak is below this fraction of the frame saw no hand come in."""
+    min_area: float = 0.5
+    """A still run must show a foreground at least this fraction of the window's largest (the
+    raised hand and arm), which rules out the still frames before the hand comes in."""
+    lag_s: float = 0.2
+    """Motion compares each frame with the one this long before: a hand travelling in changes
+    much over that time, a tremor or a small drift does not add up."""
     reference_s: float = 0.5
     """The resting background is the median of this many seconds before each prompt."""
-    smooth_s: float = 0.1
-    """Half-width of the running median applied to both measures (one noisy frame is no motion)."""
     min_hold_s: float = 0.3
     """Shortest still run that counts as a hold."""
     early_s: float = 0.5
@@ -54,46 +64,50 @@ class StillnessConfig:
 
 
 class StillnessMeter:
-    """Per-frame hand box and stillness of a prompted recording, measured as frames arrive.
+    """Per-frame motion, hand area and hand box of a prompted recording, as frames arrive.
 
-    Each prompt opens a *window* at its "get ready" time: the person was resting, hand out of
-    view, just before, so the median of the last ``reference_s`` seconds of frames is that
-    prompt's background. A `MotionROI` that never learns (its background is that reference) and
-    a `HandTracker` follow the hand through the window, which closes ``late_s`` after the
-    prompt's end (or at the next prompt). Frames are brightness-matched to the reference first,
-    so a camera's exposure steps or a lamp do not read as motion. Outside windows there is no box.
+    ``motion[i]`` is the fraction of the frame's pixels that changed from frame ``i - 1`` to
+    ``i`` (frames brightness-matched and slightly blurred, so sensor noise and exposure steps do
+    not count). Each prompt opens a *window* at its "get ready" time: the person was resting,
+    hand out of view, just before, so the median of the last ``reference_s`` seconds of frames
+    is that prompt's background; a `MotionROI` that never learns (its background is that
+    reference) and a `HandTracker` follow the raised hand and arm through the window, which
+    closes ``late_s`` after the prompt's end or at the next prompt.
 
     Parameters
     ----------
     prompts : sequence of objects with ``ready``, ``start``, ``end`` (seconds), in time order
     config : StillnessConfig, optional
     working_width : int, default=160
-        Width at which the frames are analysed (boxes are reported in frame pixels).
+        Width at which frames are analysed (boxes are reported in frame pixels).
 
     Attributes
     ----------
-    times : list of float
+    times, motion, area : list of float
+        Frame time; moving fraction; largest foreground blob as a fraction of the frame (0
+        outside windows).
     boxes : list of (x, y, w, h) or None
-        The tracked box on each frame (frame pixels).
-    speeds : list of float
-        Box motion in box sizes per second (inf where no hand is tracked or on a new track).
-    changed : list of float
-        Fraction of the hand's pixels that changed since the previous frame (1 without a box).
+        The tracked hand-and-arm box on each frame (frame pixels), None outside windows.
+    windows : list of (prompt index, first frame, end frame)
     """
 
-    def __init__(self, prompts, config: StillnessConfig | None = None, working_width: int = 160):
+    def __init__(self, prompts, fps: float, config: StillnessConfig | None = None,
+                 working_width: int = 160):
         self.prompts = list(prompts)
+        self.fps = float(fps)
         self.config = config if config is not None else StillnessConfig()
         self.working_width = int(working_width)
         self.times: list[float] = []
+        self.motion: list[float] = []
+        self.area: list[float] = []
         self.boxes: list[tuple | None] = []
-        self.speeds: list[float] = []
-        self.changed: list[float] = []
+        self.windows: list[tuple[int, int, int]] = []
         self._recent: deque = deque()
-        self._k = -1          # index of the open window's prompt
+        self._k = -1
         self._closes = -np.inf
         self._roi = self._tracker = None
-        self._prev = None
+        self._greys: deque = deque()
+        self.lag = 1
         self._scale = None
 
     def __len__(self) -> int:
@@ -105,90 +119,68 @@ class StillnessMeter:
             ww = min(self.working_width, w)
             self._scale = ww / w
             self._work = (ww, max(8, int(round(h * self._scale))))
+            self.lag = max(1, int(round(self.config.lag_s * self.fps)))
         small = frame if self._scale == 1 else cv2.resize(frame, self._work,
                                                           interpolation=cv2.INTER_AREA)
         if small.ndim == 2:
             small = cv2.cvtColor(small, cv2.COLOR_GRAY2BGR)
-        return cv2.GaussianBlur(small, (3, 3), 0)
+        small = cv2.GaussianBlur(small[:, :, :3], (3, 3), 0)
+        level = float(np.median(cv2.cvtColor(small, cv2.COLOR_BGR2GRAY)))
+        if level > 0:  # brightness-matched: an exposure step is not motion
+            small = cv2.convertScaleAbs(small, alpha=128.0 / level)
+        return small
 
-    def _open(self, k, t):
+    def _open(self, k):
         c = self.config
         p = self.prompts[k]
         ref = [f for (ft, f) in self._recent if p.ready - c.reference_s <= ft < p.ready]
-        if not ref:
-            ref = [self._recent[-1][1]] if self._recent else []
-        self._ref = np.median(np.stack(ref), axis=0).astype(np.uint8) if ref else None
-        self._ref_level = float(np.median(cv2.cvtColor(self._ref, cv2.COLOR_BGR2GRAY))) \
-            if self._ref is not None else None
+        if not ref and self._recent:
+            ref = [self._recent[-1][1]]
         self._roi = MotionROI(alpha=0.0, alpha_foreground=0.0, threshold=c.foreground_threshold,
                               reset_fraction=1.0)
-        if self._ref is not None:
-            self._roi(self._ref)
+        if ref:
+            self._roi(np.median(np.stack(ref), axis=0).astype(np.uint8))
         self._tracker = HandTracker()
         nxt = self.prompts[k + 1].ready if k + 1 < len(self.prompts) else np.inf
         self._closes = min(p.end + c.late_s, nxt)
         self._k = k
-        self._prev = None
+        self.windows.append((k, len(self.times), len(self.times)))
 
     def update(self, frame: np.ndarray, t: float):
-        """Measure one frame at time ``t``; returns its tracked box (frame pixels) or None."""
+        """Measure one frame at time ``t``; returns the tracked box (frame pixels) or None."""
         c = self.config
         small = self._small(frame)
+        grey = cv2.cvtColor(small, cv2.COLOR_BGR2GRAY)
+        motion = 0.0
+        self._greys.append(grey)
+        if len(self._greys) > self.lag + 1:
+            self._greys.popleft()
+        ref = self._greys[0]
+        if len(self._greys) > 1 and ref.shape == grey.shape:
+            motion = float(np.count_nonzero(cv2.absdiff(grey, ref) > c.pixel_threshold))
+            motion /= grey.size
         self._recent.append((t, small))
-        while self._recent and self._recent[0][0] < t - c.reference_s - 1.0:
+        while self._recent and self._recent[0][0] < t - c.reference_s - 0.5:
             self._recent.popleft()
-        k = self._k + 1
-        if k < len(self.prompts) and t >= self.prompts[k].ready:
-            self._open(k, t)
-        box, speed, changed = None, np.inf, 1.0
+        if self._k + 1 < len(self.prompts) and t >= self.prompts[self._k + 1].ready:
+            self._open(self._k + 1)
+        box, area = None, 0.0
         if self._roi is not None and t < self._closes:
-            level = float(np.median(cv2.cvtColor(small, cv2.COLOR_BGR2GRAY)))
-            if self._ref_level is not None and level > 0:
-                small = cv2.convertScaleAbs(small, alpha=self._ref_level / level)
             found = self._roi(small)
+            area = found.area / grey.size
             tracked = self._tracker.update(found.box, t)
-            if tracked is not None and found.box is not None and self._prev is not None:
-                pbox, pframe, pt = self._prev
-                if pbox is not None:
-                    size = max(tracked[2], tracked[3], pbox[2], pbox[3], 1.0)
-                    cx, cy = tracked[0] + tracked[2] / 2, tracked[1] + tracked[3] / 2
-                    px, py = pbox[0] + pbox[2] / 2, pbox[1] + pbox[3] / 2
-                    speed = max(abs(cx - px), abs(cy - py), abs(tracked[2] - pbox[2]),
-                                abs(tracked[3] - pbox[3])) / size / max(t - pt, 1e-6)
-                    changed = _changed_fraction(small, pframe, found.mask, c.pixel_threshold)
-            self._prev = (tracked, small, t)
             if tracked is not None:
                 s = 1.0 / self._scale
                 box = tuple(float(v * s) for v in tracked)
-        elif self._roi is not None:
+            k, first, _ = self.windows[-1]
+            self.windows[-1] = (k, first, len(self.times) + 1)
+        else:
             self._roi = self._tracker = None
         self.times.append(float(t))
+        self.motion.append(motion)
+        self.area.append(float(area))
         self.boxes.append(box)
-        self.speeds.append(float(speed))
-        self.changed.append(float(changed))
         return box
-
-    def still(self) -> np.ndarray:
-        """Boolean per frame: a hand is tracked and held still (after the running median)."""
-        n = len(self.times)
-        if n == 0:
-            return np.zeros(0, bool)
-        c = self.config
-        fps = _rate(self.times)
-        half = int(round(c.smooth_s * fps))
-        speed = _running_median(np.asarray(self.speeds), half)
-        changed = _running_median(np.asarray(self.changed), half)
-        tracked = np.array([b is not None for b in self.boxes])
-        return tracked & (speed <= c.max_speed) & (changed <= c.max_changed)
-
-
-def _changed_fraction(frame, prev, mask, threshold):
-    """Fraction of the ``mask`` pixels whose colour changed by more than ``threshold``."""
-    area = cv2.countNonZero(mask)
-    if prev is None or prev.shape != frame.shape or area == 0:
-        return 1.0
-    diff = cv2.absdiff(frame, prev).max(axis=2)
-    return float(np.count_nonzero((diff > threshold) & (mask > 0))) / area
 
 
 def _rate(times):
@@ -197,12 +189,23 @@ def _rate(times):
     return (len(times) - 1) / (times[-1] - times[0])
 
 
-def _running_median(x, half):
-    if half <= 0 or len(x) < 3:
-        return x
-    padded = np.pad(x, half, mode="edge")
-    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)
-    return np.median(windows, axis=1)
+def _hysteresis(motion, low, high, frames):
+    """Still where motion <= low; a moment above it breaks stillness only when it exceeds
+    ``high`` or lasts ``frames`` frames (a tremor or a flickering light is not a movement)."""
+    above = motion > low
+    still = ~above
+    i, n = 0, len(motion)
+    while i < n:
+        if above[i]:
+            j = i
+            while j < n and above[j]:
+                j += 1
+            if j - i < frames and not np.any(motion[i:j] > high):
+                still[i:j] = True
+            i = j
+        else:
+            i += 1
+    return still
 
 
 def still_runs(still: np.ndarray, lo: int = 0, hi: int | None = None) -> list[tuple[int, int]]:
@@ -240,35 +243,38 @@ class HeldSegment:
     source: str
 
 
-def tighten(prompts, times, still, config: StillnessConfig | None = None) -> list[HeldSegment]:
+def tighten(prompts, meter: StillnessMeter) -> list[HeldSegment]:
     """Turn prompted holds into the frames where the hand was actually held still.
 
     Parameters
     ----------
     prompts : sequence of objects with ``gesture``, ``start``, ``end`` (seconds), in time order
-        The holds the person was asked for.
-    times : (n,) array of float
-        Each recorded frame's time, on the prompts' clock, increasing.
-    still : (n,) bool array
-        `StillnessMeter.still` of those frames.
+        The holds the person was asked for (the meter's prompts).
+    meter : StillnessMeter
+        Fed with every recorded frame.
 
     Returns
     -------
     list of HeldSegment
-        One per prompt that was recorded, never overlapping: the still run inside the prompt's
-        search window (``early_s`` before the hold prompt to ``late_s`` after its end, but not
-        into a neighbour's prompt) that overlaps the prompt most; without one, the prompt's own
-        interval if it was recorded to its end. Prompts the recording stopped before are left
-        out.
+        One per prompt that was recorded, never overlapping. In each prompt's window the frames
+        whose motion is under the window's adaptive threshold form runs; a run of still
+        *changes* ``d[a..b]`` means frames ``a - 1 .. b`` look alike, so the segment is
+        ``(a - 1, b + 1)``. Of the runs at least ``min_hold_s`` long that show the raised hand
+        (foreground area), within ``early_s`` before the prompt to ``late_s`` after it, the one
+        overlapping the prompt most is the hold. Without one, the prompt's own interval (if it
+        was recorded to its end), flagged ``source="prompt"``; prompts the recording stopped
+        before are left out.
     """
-    c = config if config is not None else StillnessConfig()
-    times = np.asarray(times, float)
-    still = np.asarray(still, bool)
+    c = meter.config
+    times = np.asarray(meter.times, float)
+    motion = np.asarray(meter.motion, float)
+    area = np.asarray(meter.area, float)
     n = len(times)
     if n == 0:
         return []
     fps = _rate(times)
     min_len = max(1, int(round(c.min_hold_s * fps)))
+    windows = {k: (first, end) for k, first, end in meter.windows}
 
     def frame(t):  # first frame at or after t
         return int(np.searchsorted(times, t - 0.5 / fps))
@@ -276,21 +282,30 @@ def tighten(prompts, times, still, config: StillnessConfig | None = None) -> lis
     out: list[HeldSegment] = []
     floor = 0
     for k, p in enumerate(prompts):
-        if p.start >= times[-1]:
+        if p.start >= times[-1] or k not in windows:
             break
-        nxt = prompts[k + 1].start if k + 1 < len(prompts) else np.inf
-        lo = max(frame(p.start - c.early_s), floor)
-        hi = min(frame(min(p.end + c.late_s, nxt)), n)
+        first, wend = windows[k]
         ps, pe = frame(p.start), frame(p.end)
+        lo = max(frame(p.start - c.early_s), first + 1, floor + 1)
+        hi = min(wend, n)
         best, best_key = None, None
-        for s, e in still_runs(still, lo, hi):
-            if e - s < min_len:
-                continue
-            key = (min(e, pe) - max(s, ps), e - s)
-            if key[0] > 0 and (best_key is None or key > best_key):
-                best, best_key = (s, e), key
+        seg_motion = motion[first + 1:wend]
+        if len(seg_motion) and seg_motion.max() >= c.min_motion and hi > lo:
+            low = float(np.percentile(seg_motion, 20))
+            thr = low + c.still_fraction * (float(seg_motion.max()) - low)
+            biggest = float(area[first:wend].max())
+            high = low + c.break_fraction * (float(seg_motion.max()) - low)
+            still = _hysteresis(motion, thr, high, c.break_frames)
+            lag = meter.lag
+            for a, b in still_runs(still, lo, hi):
+                s, e = a - lag, b  # changes a..b-1 still: frames a-lag .. b-1 alike
+                if e - s < min_len or np.median(area[s:e]) < c.min_area * biggest:
+                    continue
+                key = (min(e, pe) - max(s, ps), e - s)
+                if key[0] > 0 and (best_key is None or key > best_key):
+                    best, best_key = (s, e), key
         if best is not None:
-            seg = HeldSegment(best[0], best[1], p.gesture, "held")
+            seg = HeldSegment(max(best[0], floor), best[1], p.gesture, "held")
         elif p.end <= times[-1] + 0.5 / fps and pe > max(ps, floor):
             seg = HeldSegment(max(ps, floor), pe, p.gesture, "prompt")
         else:

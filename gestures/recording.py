@@ -352,7 +352,7 @@ def record_clip(camera: Camera, path: Path, schedule: ScheduleConfig, prompter,
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     prompts = prompt_schedule(schedule)
-    meter = StillnessMeter(stillness)
+    meter = StillnessMeter(prompts, camera.fps, stillness)
     recorded_at = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".recording.mkv",
                                     dir=path.parent)
@@ -404,7 +404,7 @@ def record_clip(camera: Camera, path: Path, schedule: ScheduleConfig, prompter,
             raise ClipError(path, None, f"camera {camera.spec} gave no frame; nothing recorded.")
         times = np.asarray(meter.times)
         fps = camera.fps if camera.is_file or n < 2 else (n - 1) / max(times[-1] - times[0], 1e-6)
-        held = tighten(prompts, times, meter.still(), stillness)
+        held = tighten(prompts, meter)
         ann = Annotation(
             version=1, fps=float(fps), frame_size=size,
             segments=tuple(Segment(s.start, s.end, s.gesture) for s in held),

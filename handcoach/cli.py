@@ -20,6 +20,8 @@ COMMANDS: list[str] = [
     "replay",
     "render-clips",
     "check-clips",
+    "record-clips",
+    "annotate",
 ]
 
 
