@@ -72,6 +72,7 @@ class Appearance:
     ambient: float
     tint: tuple[float, float, float]
     tone_index: float = 0.0
+    style: int | None = None  # seeds this person's way of making each pose (`pose_joints`)
 
     @classmethod
     def sample(cls, rng: np.random.Generator, tone: float | None = None) -> "Appearance":
@@ -110,7 +111,8 @@ class Appearance:
             hand_scale=float(rng.uniform(0.85, 1.15)),
             key_light=tuple(float(v) for v in key_dir), key=float(rng.uniform(0.55, 0.95)),
             fill=float(rng.uniform(0.1, 0.35)), ambient=float(rng.uniform(0.3, 0.5)),
-            tint=tuple(float(v) for v in tint), tone_index=float(tone))
+            tint=tuple(float(v) for v in tint), tone_index=float(tone),
+            style=int(rng.integers(1 << 31)))
 
     def describe(self) -> dict:
         """JSON-friendly summary for clip metadata."""
@@ -146,13 +148,29 @@ def _shared_hand() -> tuple[HandModel, threading.Lock]:
     return HandModel(RENDER_SIZE, _DISTANCE, _FOVY), threading.Lock()
 
 
-def pose_joints(pose) -> dict[str, float]:
-    """Joint angles of a pose key: a name of POSES or ("via", a, b), halfway and relaxed."""
-    if isinstance(pose, str):
-        return dict(POSES[pose])
-    _, a, b = pose
-    mid = blend_poses(pose_joints(a), pose_joints(b), 0.5)
-    return blend_poses(mid, POSES["relaxed"], 0.4)
+# How much one person's version of a pose differs from another's (degrees, one s.d.).
+_STYLE_SD = {"mcp": 6.0, "pip": 7.0, "dip": 6.0, "abd": 3.0, "thumb": 7.0, "wrist": 9.0}
+
+
+def pose_joints(pose, style: int | None = None) -> dict[str, float]:
+    """Joint angles of a pose key: a name of POSES or ("via", a, b), halfway and relaxed.
+
+    ``style`` seeds one person's way of making each pose (finger curl, spread, thumb and
+    wrist vary a few degrees); None gives the canonical pose.
+    """
+    if not isinstance(pose, str):
+        _, a, b = pose
+        mid = blend_poses(pose_joints(a, style), pose_joints(b, style), 0.5)
+        return blend_poses(mid, pose_joints("relaxed", style), 0.4)
+    joints = dict(POSES[pose])
+    if style is None:
+        return joints
+    rng = np.random.default_rng([int(style), zlib.crc32(pose.encode())])
+    for name in sorted(joints):
+        kind = ("thumb" if name.startswith("thumb") else "wrist" if name.startswith("wrist")
+                else name.rsplit("_", 1)[1])
+        joints[name] += rng.normal(0, _STYLE_SD[kind])
+    return joints
 
 
 def _key_name(pose) -> str:
@@ -181,7 +199,8 @@ class SpriteBank:
         if got is None:
             hand, lock = _shared_hand()
             with lock:
-                lm = hand.landmarks(pose_joints(pose), view[0], view[1])
+                lm = hand.landmarks(pose_joints(pose, self.appearance.style), view[0],
+                                     view[1])
             if self.appearance.left:
                 lm = {k: (-p[0], p[1]) for k, p in lm.items()}
             k0, k1, _ = KEY_AXES[_key_name(pose)]
@@ -211,7 +230,7 @@ class SpriteBank:
         with lock:
             hand.set_appearance(a.skin, a.palm, a.nail, a.sleeve, a.sleeve_start)
             hand.set_lights(np.array(a.key_light), a.key, a.fill, a.ambient, a.tint)
-            v = hand.render(pose_joints(pose), view[0], view[1])
+            v = hand.render(pose_joints(pose, a.style), view[0], view[1])
         full = (v.hand | v.arm).astype(np.uint8)
         ys, xs = np.nonzero(full)
         n = RENDER_SIZE

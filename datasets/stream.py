@@ -351,13 +351,16 @@ class GestureStream:
         reach = max(float((elbow - 0.5 * (pa + pb)) @ d), 0.0)
         ea, eb = pa + reach * d, pb + reach * d
         _strips(img, pa, pb, d, reach + 1.0, colours)
-        up = np.array([0.0, 1.0]) + 0.35 * d  # the upper arm hangs down to the shoulder
+        # the upper arm goes down and out to the shoulder on the hand's side of the body,
+        # receding from the camera (so narrower than the forearm)
+        side = 0.45 if palm[0] > self.size[0] / 2 else -0.45
+        up = np.array([side, 1.0]) + 0.35 * d
         up /= np.hypot(*up)
         perp = np.array([-up[1], up[0]])
         if perp @ (eb - ea) < 0:
             perp = -perp
         c = 0.5 * (ea + eb)
-        half = 0.56 * float(np.hypot(*(eb - ea)))
+        half = 0.42 * float(np.hypot(*(eb - ea)))
         if half < 0.5:
             return
         cv2.circle(img, tuple(int(v) for v in np.round(c * 16)), int(half * 16),
