@@ -93,10 +93,13 @@ class COACH(LearnerBase):
         self.delay = _check_delay(delay, "COACH")
         self.action_dim = m
         n = features.n_features
-        # v and w side by side, so that lines 18 and 22 are one in-place addition.
-        self._vw = np.zeros((m, 2, n))
-        self.v_ = self._vw[:, 0, :]
-        self.w_ = self._vw[:, 1, :]
+        # One block [v_0..v_{m-1}, f_cred, w_0..w_{m-1}]: block[:m+1] @ f_cred gives every H and
+        # |f_cred|^2 in one product, and lines 18 and 22 are one in-place addition (the f_cred
+        # row gets + 0).
+        self._block = np.zeros((2 * m + 1, n))
+        self.v_ = self._block[:m]
+        self._f_cred = self._block[m]
+        self.w_ = self._block[m + 1:]
         self.credit_ = CreditAssigner(self.delay, dt=self.dt)
         self.n_updates_ = 0
         # Features of the last obs seen by act(), reused by update() for the same obs.
@@ -104,10 +107,10 @@ class COACH(LearnerBase):
         self._last_f: np.ndarray | None = None
         self._last_action: np.ndarray | None = None
         self._low_list, self._high_list = low.tolist(), high.tolist()
-        self._steps = np.zeros((2, 1))
+        self._steps = np.zeros((2 * m + 1, 1))
+        self._tmp = np.empty((2 * m + 1, n))
         self._all_dims = tuple(range(m))
         self._e_list = [float(v) for v in e_arr]
-        self._tmp2 = np.empty((2, n))
 
     @classmethod
     def from_env(cls, env, **params) -> "COACH":
@@ -182,26 +185,27 @@ class COACH(LearnerBase):
 
     def correct(self, h: int, t_f: float, dim: int | None = None) -> None:
         """Algorithm 1, lines 11-22, for one correction ``h`` given at time ``t_f``."""
-        f_cred = self.credit_.credit(t_f)  # lines 11-14
+        f_cred = self.credit_.credit(t_f, out=self._f_cred)  # lines 11-14
         if dim is None:
             dims = self._all_dims
         elif 0 <= dim < self.action_dim:
             dims = (dim,)
         else:
             raise ValueError(f"COACH: a correction for action dimension {dim}, but the action has {self.action_dim}.")
+        m, block, steps, tmp = self.action_dim, self._block, self._steps, self._tmp
         beta, bias, alpha_max, e = self.beta, self.bias, self.alpha_max, self._e_list
-        v_all, vw, steps, tmp = self.v_, self._vw, self._steps, self._tmp2
-        ff = float(f_cred @ f_cred)
+        *H_all, ff = (block[: m + 1] @ f_cred).tolist()   # H_d = v_d . f_cred, |f_cred|^2
+        steps.fill(0.0)
         for d in dims:
-            H = float(v_all[d] @ f_cred)                           # (4) line 16
-            dv = beta * (h - H)                                    # (5) line 17: dv * f_cred
-            # (6) line 19 on the updated v: v_new . f_cred = H + dv |f_cred|^2 (saves a pass).
+            H = H_all[d]                                       # (4) line 16
+            dv = beta * (h - H)                                # (5) line 17: dv * f_cred
+            # (6) line 19 on the updated v: v_new . f_cred = H + dv |f_cred|^2, no second pass.
             alpha = min(abs(H + dv * ff) + bias, alpha_max)
-            error = h * e[d]                                       # (3) line 20
-            steps[0, 0] = dv
-            steps[1, 0] = alpha * error                            # (7) line 21: alpha error f_cred
-            np.multiply(steps, f_cred, out=tmp)
-            vw[d] += tmp                                           # lines 18 and 22: v and w
+            error = h * e[d]                                   # (3) line 20
+            steps[d, 0] = dv
+            steps[m + 1 + d, 0] = alpha * error                # (7) line 21: alpha error f_cred
+        np.multiply(steps, f_cred, out=tmp)
+        block += tmp                                           # lines 18 and 22: v and w
         self.n_updates_ += 1
 
     def end_episode(self) -> None:

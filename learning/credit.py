@@ -292,20 +292,24 @@ class CreditAssigner:
         """Total credit a feedback at ``t_f`` gives the stored steps (1 when fully covered)."""
         return float(self.weights(t_f)[0].sum())
 
-    def credit(self, t_f: float) -> np.ndarray:
+    def credit(self, t_f: float, out: np.ndarray | None = None) -> np.ndarray:
         """The credited features ``f_cred = sum_k c_k f_k`` for a feedback at ``t_f``.
 
-        Zeros when the history is empty (nothing to credit)."""
+        Zeros when the history is empty (nothing to credit). ``out``: a float64 vector of
+        ``n_features`` to write into (the learners' preallocated buffers)."""
         n = self._count
         if n == 0:
-            return np.zeros(self.n_features or 0)
+            if out is None:
+                return np.zeros(self.n_features or 0)
+            out.fill(0.0)
+            return out
         if self._regular >= n:  # the hot path of `_span`, inlined
             phase = float(t_f) - self._t_last
             hit = self._profiles.get(round(phase * 1e9)) or self._profile(phase)
             a = self._pos
-            return hit[2] @ self._buf[a + hit[0]: a + hit[1]]
+            return np.matmul(hit[2], self._buf[a + hit[0]: a + hit[1]], out=out)
         rows, c = self._span(t_f)
-        return c @ rows
+        return np.matmul(c, rows, out=out)
 
     def credit_by_tag(self, t_f: float, n_tags: int) -> np.ndarray:
         """Credited features split by tag: row ``a`` is ``sum_{k: tag_k = a} c_k f_k``.
