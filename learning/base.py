@@ -28,6 +28,8 @@ __all__ = [
     "LEARNERS",
     "Learner",
     "LearnerFileError",
+    "decode_params",
+    "encode_params",
     "load_learner",
     "make_learner",
 ]
@@ -161,6 +163,16 @@ def _decode(value):
             return delay_from_dict(value)
         raise ValueError(f"unknown encoded type {kind!r}")
     return value
+
+
+def encode_params(params: dict) -> dict:
+    """Learner constructor parameters as JSON-ready values (features, delays, arrays)."""
+    return {k: _encode(v) for k, v in params.items()}
+
+
+def decode_params(params: dict) -> dict:
+    """Inverse of `encode_params`: rebuild RBFFeatures, delays and arrays from their dicts."""
+    return {k: _decode(v) for k, v in params.items()}
 
 
 def _stem(path) -> Path:
