@@ -18,6 +18,7 @@ example:
   handcoach simulate --env cartpole --learner coach --subject 0 --episodes 30 --out /tmp/coach-s0
   handcoach simulate --resume /tmp/coach-s0            # continue it after a crash or Ctrl-C
   handcoach simulate --env dribble --learner tamer --subject 2 --episodes 20 --out /tmp/tamer-d2
+  handcoach simulate --learner coach --subject 0 --channel camera --gestures model --out /tmp/cam-s0
 """
 
 _LEARNERS = ("coach", "tamer", "actamer", "sarsa")
@@ -45,6 +46,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                         help="a learner constructor parameter, VALUE as JSON (repeatable), "
                              "e.g. --param beta=0.3")
+    parser.add_argument("--channel", choices=("keyboard", "camera"),
+                        help="how the teacher's signal reaches the learner: keyboard (the signal "
+                             "itself, default) or camera (shown as a rendered hand gesture and "
+                             "read back by the recogniser; needs --gestures)")
+    parser.add_argument("--gestures", type=Path, metavar="MODEL",
+                        help="gesture model for --channel camera (from `handcoach train-gestures`)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -81,6 +88,10 @@ def build_config(args):
         given["episodes"] = args.episodes
     if args.max_steps is not None:
         given["max_steps"] = args.max_steps
+    if args.channel is not None:
+        given["channel"] = args.channel
+    if args.gestures is not None:
+        given["source_params"] = {"gestures": str(args.gestures)}
     params = _learner_params(args)
     if params:
         given["learner_params"] = params
@@ -116,7 +127,22 @@ def run(args) -> int:
         raise ValueError(f"--out {args.out} and --resume {args.resume} name different folders; give one.")
     config = build_config(args)
     folder = args.resume if args.resume is not None else args.out
-    result = Session(config, folder).run(resume=args.resume is not None, progress=not args.quiet)
+    studio = None
+    if config.channel == "camera":
+        from handcoach.commands._camera import camera_studio
+
+        model = config.source_params.get("gestures")
+        if model is None:
+            raise ValueError("--channel camera needs --gestures MODEL (train one with `handcoach train-gestures`).")
+        studio = camera_studio(config, model)
+    elif args.gestures is not None:
+        raise ValueError("--gestures applies to --channel camera only.")
+    result = Session(config, folder, channel_factory=None if studio is None else studio.channel).run(
+        resume=args.resume is not None, progress=not args.quiet)
+    if studio is not None:
+        from handcoach.commands._camera import describe_costs
+
+        print(describe_costs(studio))
     if not result.rows:
         print(f"{folder}: no episode finished.")
         return 1
