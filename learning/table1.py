@@ -4,8 +4,8 @@ Per session (episodes.csv of each finished session folder; the performance colum
 problem: cart-pole steps balanced, dribbling the average reward per step as the paper reports):
 
 - AP: mean of the last five episodes (the paper's definition);
-- EC: :func:`~handcoach.learning.metrics.episodes_to_threshold`, the first episode whose
-  five-episode mean reaches 90 % of the session's AP (robust to one bad episode);
+- EC: :func:`~handcoach.learning.metrics.episodes_to_threshold`, the first episode k whose
+  mean over episodes k..k+4 reaches 90 % of the session's AP (robust to one bad episode);
 - EC band: :func:`~handcoach.learning.metrics.episodes_to_convergence`, the first episode from
   which every episode stays within 10 % of AP (strict; undefined if the curve never settles).
 
@@ -213,7 +213,19 @@ def comparison(rows: Sequence[dict]) -> list[str]:
     return out
 
 
-def write_table1(out, sessions: Sequence[PlannedSession], *, design_name: str = "",
+def design_summary(design) -> str:
+    """One sentence on what a design runs (for table1.md)."""
+    d = design
+    steps = "" if d.max_steps is None else f"; episodes capped at {d.max_steps} steps"
+    return (f"Dribbling: {d.dribble_subjects} subjects × {d.trials} trial(s), {d.dribble_episodes} "
+            f"episodes; {d.dribble_sarsa_runs} SARSA runs × {d.dribble_sarsa_episodes} episodes. "
+            f"Cart-pole: keyboard {d.cartpole_subjects} subjects × {d.trials} trial(s), "
+            f"{d.cartpole_episodes} episodes; hand gestures {d.camera_subjects} subjects × "
+            f"{d.trials} trial(s), {d.camera_episodes} episodes; {d.cartpole_sarsa_runs} SARSA runs × "
+            f"{d.cartpole_sarsa_episodes} episodes (one set, in both cart-pole columns){steps}.")
+
+
+def write_table1(out, sessions: Sequence[PlannedSession], *, design=None,
                  run_info: dict | None = None, notes: str = "") -> dict[str, Path]:
     """Write table1.csv, table1.md, fig3.png and fig4.png into ``out`` from its finished sessions.
 
@@ -223,10 +235,10 @@ def write_table1(out, sessions: Sequence[PlannedSession], *, design_name: str = 
         The experiment folder (sessions under ``out/sessions``).
     sessions : sequence of PlannedSession
         The plan (what counts, and how many were planned).
-    design_name : str
-        Shown in table1.md.
+    design : Design, optional
+        Named and summarised in table1.md.
     run_info : dict, optional
-        ``{"wall_s", "ran", "kept", "workers"}`` of the run that wrote the table (for table1.md).
+        ``{"wall_s", "ran", "kept", "where"}`` of the run that wrote the table (for table1.md).
     notes : str
         A paragraph of discussion appended to table1.md.
 
@@ -240,9 +252,12 @@ def write_table1(out, sessions: Sequence[PlannedSession], *, design_name: str = 
     rows = summarise(records, sessions)
     paths = {"csv": out / "table1.csv", "md": out / "table1.md"}
     _write(paths["csv"], table_csv(rows))
-    md = [f"# Table 1 — simulated subjects ({design_name or 'experiment'})", "",
-          "EC: episodes to convergence (first episode whose 5-episode mean reaches 90 % of the "
-          "session's AP); AP: mean performance of the last 5 episodes (dribbling: average reward "
+    md = [f"# Table 1 — simulated subjects ({design.name if design else 'experiment'} design)", ""]
+    if design is not None:
+        md += [design_summary(design), ""]
+    md += [
+          "EC: episodes to convergence (the first episode k whose mean over episodes k..k+4 "
+          "reaches 90 % of the session's AP); AP: mean performance of the last 5 episodes (dribbling: average reward "
           "per step, eq. 8; cart-pole: steps balanced, 5,000 = the optimum). Ours: median and "
           "interquartile range over sessions (each simulated subject × trial, or SARSA run). "
           "EC band: first episode from which every episode stays within 10 % of AP (median; "
@@ -256,9 +271,8 @@ def write_table1(out, sessions: Sequence[PlannedSession], *, design_name: str = 
         md += ["", "## This run", "",
                f"{len(records)} of {len(sessions)} planned sessions finished; this run ran "
                f"{run_info.get('ran', 0)} and kept {run_info.get('kept', 0)} in "
-               f"{run_info.get('wall_s', 0) / 60:.1f} min wall time with "
-               f"{run_info.get('workers', 1)} worker(s) (the sessions' own episodes add up to "
-               f"{total / 60:.1f} min of one core)."]
+               f"{run_info.get('wall_s', 0) / 60:.1f} min wall time {run_info.get('where', '')} "
+               f"(the finished sessions' episodes add up to {total / 60:.1f} min of one worker)."]
     _write(paths["md"], "\n".join(md) + "\n")
     if any("dribble" in r.columns for r in records):
         paths["fig3"] = plot_fig3(records, out / "fig3.png")
@@ -376,8 +390,9 @@ def run_table1(out, design="paper", *, columns=None, channels=None, workers: int
                            progress=progress)
     except ExperimentError as exc:
         failure, run = exc, {"planned": len(todo), "ran": len(todo), "kept": 0, "wall_s": float("nan")}
-    run["workers"] = 1 if scheduler is None and workers == 1 else ("dask" if scheduler is not None else workers)
-    paths = write_table1(out, plan, design_name=design.name, run_info=run,
+    run["where"] = (f"on the Dask cluster at {scheduler}" if scheduler is not None
+                    else "in one process" if workers == 1 else f"with {workers} joblib worker processes")
+    paths = write_table1(out, plan, design=design, run_info=run,
                          notes=NOTES if notes is None else notes)
     if failure is not None:
         raise failure
