@@ -294,7 +294,9 @@ class Session:
         env = self.env_factory(cfg)
         try:
             learner = self.learner_factory(cfg, env)
-            traits = cfg.teacher_traits() if cfg.source == "teacher" else None
+            # The simulated person's traits go into config.json only when one teaches.
+            teaches = cfg.source == "teacher" and getattr(learner, "listens_to", None) is not None
+            traits = cfg.teacher_traits() if teaches else None
             if resume:
                 state = folder.prepare_resume(cfg, type(learner))
                 if state.learner is not None:

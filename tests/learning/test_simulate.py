@@ -1,6 +1,5 @@
 """`handcoach simulate`: every learner on both problems, learning, kill + resume, bad input."""
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -46,30 +45,34 @@ def test_coach_on_cartpole_learns_within_a_few_short_episodes(tmp_path):
     assert min(feedbacks[:3]) > 0
 
 
-def _run_cli(args):
-    return subprocess.Popen([sys.executable, "-m", "handcoach", "simulate", *args, "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+# The simulate command alone, as `handcoach simulate` runs it, without importing every other
+# command's dependencies (the vision stack) in each child process.
+_SIMULATE = (
+    "import argparse, sys\n"
+    "from handcoach.commands import simulate\n"
+    "p = argparse.ArgumentParser(); simulate.add_arguments(p)\n"
+    "sys.exit(simulate.run(p.parse_args(sys.argv[1:])))\n"
+)
 
 
-def test_killed_session_resumes_to_the_same_episodes_as_an_unbroken_one(tmp_path):
+def test_killed_session_resumes_to_the_same_episodes_as_an_unbroken_one(tmp_path, capsys):
     # Dribbling: episodes of 300 steps take a good fraction of a second, so the kill lands
     # mid-session.
     args = ["--env", "dribble", "--learner", "coach", "--subject", "2", "--episodes", "8",
-            "--max-steps", "300", "--seed", "1"]
-    unbroken = _run_cli([*args, "--out", str(tmp_path / "a")])
-    killed = _run_cli([*args, "--out", str(tmp_path / "b")])
-    deadline = time.monotonic() + 60
+            "--max-steps", "300", "--seed", "1", "--quiet"]
+    killed = subprocess.Popen([sys.executable, "-c", _SIMULATE, *args, "--out", str(tmp_path / "b")],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
     while not (tmp_path / "b" / "checkpoints" / "ep-0002.state.json").exists():
-        assert killed.poll() is None, killed.stderr.read() if killed.stderr else ""
+        assert killed.poll() is None, killed.stderr.read()
         assert time.monotonic() < deadline
         time.sleep(0.005)
     killed.send_signal(signal.SIGKILL)
     killed.wait()
-    assert unbroken.wait(timeout=120) == 0
     done = len((tmp_path / "b" / "episodes.csv").read_text().splitlines()) - 1
     assert 2 <= done < 8
-    resumed = _run_cli(["--resume", str(tmp_path / "b")])
-    assert resumed.wait(timeout=120) == 0, resumed.stderr.read()
+    assert main(["simulate", *args, "--out", str(tmp_path / "a")]) == 0
+    assert main(["simulate", "--resume", str(tmp_path / "b"), "--quiet"]) == 0
     for name in ("episodes.csv", "events.jsonl"):
         assert (tmp_path / "b" / name).read_text() == (tmp_path / "a" / name).read_text()
 
