@@ -30,6 +30,7 @@ import importlib
 import inspect
 import json
 import os
+import shutil
 import time
 import traceback
 from dataclasses import asdict, dataclass, field, fields
@@ -330,6 +331,10 @@ def session_status(folder, config: SessionConfig) -> str:
 
     folder = Path(folder)
     if not folder.exists() or (folder.is_dir() and not any(folder.iterdir())):
+        return "new"
+    if folder.is_dir() and not (folder / "config.json").exists() and not any(p.is_file() for p in folder.rglob("*")):
+        # Killed while the session created its folders, before config.json: nothing to keep.
+        shutil.rmtree(folder)
         return "new"
     stored = load_session_config(folder)  # SessionResumeError (a ValueError) names the file
     a, b = _comparable(stored), _comparable(config)

@@ -19,6 +19,7 @@ import csv
 import io
 import json
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -385,11 +386,13 @@ def run_table1(out, design="paper", *, columns=None, channels=None, workers: int
     todo = plan_table1(design, selected)
     design_file(out, design)
     failure = None
+    t0 = time.perf_counter()
     try:
         run = run_sessions(todo, out, channels=channels, workers=workers, scheduler=scheduler,
                            progress=progress)
     except ExperimentError as exc:
-        failure, run = exc, {"planned": len(todo), "ran": len(todo), "kept": 0, "wall_s": float("nan")}
+        failure = exc
+        run = {"planned": len(todo), "ran": len(todo), "kept": 0, "wall_s": time.perf_counter() - t0}
     run["where"] = (f"on the Dask cluster at {scheduler}" if scheduler is not None
                     else "in one process" if workers == 1 else f"with {workers} joblib worker processes")
     paths = write_table1(out, plan, design=design, run_info=run,

@@ -161,3 +161,11 @@ def test_failed_sessions_are_reported_by_folder_and_the_rest_kept(tmp_path, stan
         run_sessions(plan, tmp_path, channels={"camera": spec}, progress=False)
     sarsa = next(s for s in plan if s.learner == "sarsa")
     assert session_status(tmp_path / "sessions" / sarsa.key, sarsa.config) == "done"
+
+
+def test_a_folder_left_empty_by_a_kill_is_started_afresh(tmp_path):
+    (plan,) = tiny_plan(columns=["dribble"], learners=["coach"])
+    folder = tmp_path / "sessions" / plan.key
+    (folder / "checkpoints").mkdir(parents=True)  # killed before config.json was written
+    assert session_status(folder, plan.config) == "new"
+    assert not folder.exists()
