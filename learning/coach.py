@@ -186,16 +186,17 @@ class COACH(LearnerBase):
     def correct(self, h: int, t_f: float, dim: int | None = None) -> None:
         """Algorithm 1, lines 11-22, for one correction ``h`` given at time ``t_f``."""
         f_cred = self.credit_.credit(t_f, out=self._f_cred)  # lines 11-14
+        steps = self._steps
         if dim is None:
-            dims = self._all_dims
+            dims = self._all_dims  # every row of `steps` but f_cred's (always 0) is set below
         elif 0 <= dim < self.action_dim:
             dims = (dim,)
+            steps.fill(0.0)
         else:
             raise ValueError(f"COACH: a correction for action dimension {dim}, but the action has {self.action_dim}.")
-        m, block, steps, tmp = self.action_dim, self._block, self._steps, self._tmp
+        m, block, tmp = self.action_dim, self._block, self._tmp
         beta, bias, alpha_max, e = self.beta, self.bias, self.alpha_max, self._e_list
         *H_all, ff = (block[: m + 1] @ f_cred).tolist()   # H_d = v_d . f_cred, |f_cred|^2
-        steps.fill(0.0)
         for d in dims:
             H = H_all[d]                                       # (4) line 16
             dv = beta * (h - H)                                # (5) line 17: dv * f_cred

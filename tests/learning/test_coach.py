@@ -204,3 +204,15 @@ def test_a_returned_action_spoiled_by_the_caller_still_raises():
     a[0] = np.nan
     with pytest.raises(ValueError, match="finite"):
         c.update(np.array([0.0]), a, 0.0, [], None, False, 0.0)
+
+
+def test_a_correction_of_one_dimension_leaves_the_others_after_an_all_dimension_one():
+    rbf = RBFFeatures([[0.0, 1.0]], sigmas=0.01)
+    c = COACH(rbf, dt=DT, action_low=[-1, -1], action_high=[1, 1], delay=UniformDelay(0.0, DT))
+    c.update(np.array([0.0]), c.act(np.array([0.0])), 0.0,
+             [Feedback(0.1, "correction", 1, "t")], None, False, 0.0)
+    np.testing.assert_allclose(c.w_, [[0.45, 0.0], [0.45, 0.0]])
+    c.correct(-1, 0.1, dim=0)
+    # dim 0: H = 0.4, v = 0.4 - 0.56 = -0.16, alpha = 0.21, w = 0.45 - 0.21 = 0.24.
+    np.testing.assert_allclose(c.v_, [[-0.16, 0.0], [0.4, 0.0]])
+    np.testing.assert_allclose(c.w_, [[0.24, 0.0], [0.45, 0.0]])
