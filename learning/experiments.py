@@ -508,8 +508,11 @@ def _execute_dask(calls, scheduler):
             client.close()
 
 
-def design_file(out, design: Design) -> Path:
+def design_file(out, design: Design, channels: dict[str, ChannelSpec] | None = None) -> Path:
     """Write ``out/experiment.json`` for ``design``, or check that the one there matches.
+
+    ``channels`` (the specs of the non-keyboard channels, e.g. which gesture model) are
+    recorded beside the design, for the record; they are not compared.
 
     Raises
     ------
@@ -518,9 +521,12 @@ def design_file(out, design: Design) -> Path:
     """
     out = Path(out)
     path = out / "experiment.json"
+    meta = {"format": "handcoach-experiment", "format_version": 1, "design": design.to_dict(),
+            "channels": {}}
     if path.is_file():
         try:
-            stored = json.loads(path.read_text(encoding="utf-8"))["design"]
+            meta = json.loads(path.read_text(encoding="utf-8"))
+            stored = meta["design"]
         except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as exc:
             raise ValueError(f"{path}: not a handcoach experiment file ({exc}).") from None
         given = design.to_dict()
@@ -530,11 +536,12 @@ def design_file(out, design: Design) -> Path:
                 f"{path}: this folder holds the {stored.get('name')!r} experiment, not this one "
                 f"({'; '.join(diffs)}). Use another --out, or the same options as before."
             )
-        return path
+        if not channels:
+            return path
     out.mkdir(parents=True, exist_ok=True)
+    meta.setdefault("channels", {}).update({k: asdict(v) for k, v in (channels or {}).items()})
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps({"format": "handcoach-experiment", "format_version": 1,
-                               "design": design.to_dict()}, indent=1) + "\n", encoding="utf-8")
+    tmp.write_text(json.dumps(meta, indent=1) + "\n", encoding="utf-8")
     os.replace(tmp, path)
     return path
 

@@ -384,7 +384,7 @@ def run_table1(out, design="paper", *, columns=None, channels=None, workers: int
     plan = plan_table1(design)
     selected = list(COLUMNS) if columns is None else list(columns)
     todo = plan_table1(design, selected)
-    design_file(out, design)
+    design_file(out, design, channels)
     failure = None
     t0 = time.perf_counter()
     try:

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import functools
 import os
 from pathlib import Path
 
@@ -31,18 +30,11 @@ _CAMERA_FACTORY = "handcoach.commands.experiment:camera_channel_factory"
 """The camera column's channel, as a dotted path so that joblib and Dask workers build it."""
 
 
-@functools.lru_cache(maxsize=2)
-def _load_model(path: str):
-    from handcoach.gestures import load_model
-
-    return load_model(path)  # once per worker process, not once per session
-
-
 def camera_channel_factory(config, model: str, size=(320, 240), fps: float = 30.0):
-    """The channel factory of one camera session: the subject's `CameraStudio`.
+    """The channel factory of one camera session: the subject's `CameraStudio`'s ``channel``.
 
     One studio per session (one person in one room, seeded by the session seed and the
-    subject); its ``channel`` method gives each episode its `CameraChannel`.
+    subject), as ``handcoach simulate --channel camera`` builds it.
 
     Parameters
     ----------
@@ -53,17 +45,9 @@ def camera_channel_factory(config, model: str, size=(320, 240), fps: float = 30.
     size, fps
         The simulated webcam.
     """
-    import gymnasium as gym
+    from handcoach.commands._camera import camera_studio
 
-    import handcoach.sims  # noqa: F401  (registers the envs)
-    from handcoach.gestures.camera_channel import CameraStudio
-
-    env = gym.make(config.env_id, disable_env_checker=True)
-    dt = float(env.unwrapped.dt)
-    env.close()
-    studio = CameraStudio(_load_model(model), dt, subject=config.subject or 0, seed=config.seed,
-                          size=tuple(size), fps=float(fps))
-    return studio.channel
+    return camera_studio(config, model, size=tuple(size), fps=float(fps)).channel
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
