@@ -154,6 +154,7 @@ class HandModel:
         self._sleeve = {n: m.geom(n).id for n in ("sleeve", "cuff")}
         self._sleeve_rest = {n: (m.geom_pos[i].copy(), m.geom_size[i].copy())
                              for n, i in self._sleeve.items()}
+        self._rest_size = m.geom_size.copy()
         self._key_light = m.light("key").id
         self._fill_light = m.light("fill").id
 
@@ -162,9 +163,14 @@ class HandModel:
 
     def set_appearance(self, skin: tuple[float, float, float], palm: tuple[float, float, float],
                        nail: tuple[float, float, float], sleeve: tuple[float, float, float] | None,
-                       sleeve_start: float = 0.08) -> None:
-        """Colours (RGB in 0..1) of skin, palm, nails and sleeve (None: bare forearm)."""
+                       sleeve_start: float = 0.08, thickness: float = 1.0) -> None:
+        """Colours (RGB in 0..1) of skin, palm, nails and sleeve (None: bare forearm), and how
+        stout the fingers and palm are (radii scaled by ``thickness``)."""
         m = self.model
+        hand = self._groups["hand"]
+        m.geom_size[hand, 0] = self._rest_size[hand, 0] * thickness
+        caps = hand[m.geom_type[hand] != self._mj.mjtGeom.mjGEOM_CAPSULE]
+        m.geom_size[caps] = self._rest_size[caps] * thickness  # boxes and ellipsoids whole
         m.geom_rgba[self._groups["skin"], :3] = skin
         m.geom_rgba[self._groups["arm"], :3] = skin
         m.geom_rgba[self._groups["palmskin"], :3] = palm

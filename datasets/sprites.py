@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import threading
 import zlib
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,15 +26,16 @@ _FOVY = 32.0
 PX_PER_METRE = RENDER_SIZE / (2 * _DISTANCE * np.tan(np.deg2rad(_FOVY / 2)))
 """Sprite pixels per metre at the palm (the render camera is fixed, so the same for all)."""
 
-# (azimuth, elevation) in degrees: 90 looks at the palm, 270 at the back of the hand.
-_FRONT = [(90 + a, e) for a in (-45, -22, 0, 22, 45) for e in (-20, 8, 32)]
-_BACK = [(270 + a, e) for a in (-30, 0, 30) for e in (-5, 25)]
+# (azimuth, elevation) in degrees: 90 looks at the palm, 270 at the back of the hand;
+# negative elevations look down on the hand, as a webcam above a screen mostly does.
+_FRONT = [(90 + a, e) for a in (-45, -22, 0, 22, 45) for e in (-32, -12, 10)]
+_BACK = [(270 + a, e) for a in (-30, 0, 30) for e in (-25, 0)]
 # pointing down: the wrist bends, the forearm runs across the picture, seen from either side
-_DOWN = [(a, e) for a in (20, 40, 60, 120, 140, 160) for e in (-15, 10, 30)]
+_DOWN = [(a, e) for a in (20, 40, 60, 120, 140, 160) for e in (-30, -10, 15)]
 # thumb up or down: the fist seen from over the knuckles, the forearm going away to the body
 _FIST = [(90 + a, e) for a in (-50, -25, 0, 25, 50) for e in (-65, -45, -25)] + [
     (90 + a, 10) for a in (-40, 0, 40)]
-_OPEN = [(90 + a, e) for a in (-35, -15, 0, 15, 35) for e in (-15, 10, 30)]
+_OPEN = [(90 + a, e) for a in (-35, -15, 0, 15, 35) for e in (-25, -8, 12)]
 VIEWS: dict[str, list[tuple[float, float]]] = {
     "positive": _FRONT + _BACK,
     "negative": _DOWN,
@@ -73,6 +75,7 @@ class Appearance:
     tint: tuple[float, float, float]
     tone_index: float = 0.0
     style: int | None = None  # seeds this person's way of making each pose (`pose_joints`)
+    thickness: float = 1.0    # fingers and palm: slender (0.88) .. stout (1.15)
 
     @classmethod
     def sample(cls, rng: np.random.Generator, tone: float | None = None) -> "Appearance":
@@ -112,7 +115,7 @@ class Appearance:
             key_light=tuple(float(v) for v in key_dir), key=float(rng.uniform(0.55, 0.95)),
             fill=float(rng.uniform(0.1, 0.35)), ambient=float(rng.uniform(0.3, 0.5)),
             tint=tuple(float(v) for v in tint), tone_index=float(tone),
-            style=int(rng.integers(1 << 31)))
+            style=int(rng.integers(1 << 31)), thickness=float(rng.uniform(0.88, 1.15)))
 
     def describe(self) -> dict:
         """JSON-friendly summary for clip metadata."""
@@ -122,14 +125,14 @@ class Appearance:
 
 @dataclass
 class Sprite:
-    """One pre-rendered hand: BGRA premultiplied float, hand mask, landmarks (crop pixels).
+    """One pre-rendered hand: BGRA premultiplied, hand mask, landmarks (crop pixels).
 
     ``touches`` says which crop edges (left, top, right, bottom) the arm runs off; the warp
     extends the arm past them by replicating the edge.
     """
 
-    bgra: np.ndarray          # (h, w, 4) float32, colour premultiplied by alpha, alpha 0..1
-    hand: np.ndarray          # (h, w) float32 0..1
+    bgra: np.ndarray          # (h, w, 4) uint8, colour premultiplied by alpha, alpha 0..255
+    hand: np.ndarray          # (h, w) uint8 0..255
     anchor: tuple[float, float]
     key_angle: float          # direction of the pose's key axis, degrees CCW from +x
     hand_box: tuple[float, float, float, float]  # x0, y0, x1, y1 of the hand mask
@@ -185,12 +188,17 @@ class SpriteBank:
     appearance : Appearance
     rng_seed : int
         Seeds the skin texture, so the same subject looks the same in every run.
+    max_sprites : int
+        Sprites kept (least recently used dropped first, re-rendered identically when needed
+        again), which bounds memory in long sessions.
     """
 
-    def __init__(self, appearance: Appearance, rng_seed: int = 0):
+    def __init__(self, appearance: Appearance, rng_seed: int = 0, max_sprites: int = 400):
         self.appearance = appearance
         self._seed = rng_seed
         self._cache: dict = {}
+        self._sprites: OrderedDict = OrderedDict()
+        self.max_sprites = max_sprites
 
     def geometry(self, pose, view: tuple[float, float]) -> tuple[float, np.ndarray]:
         """(key-axis angle, palm-to-elbow vector) of a view in sprite pixels, without rendering."""
@@ -212,14 +220,18 @@ class SpriteBank:
         return got
 
     def __len__(self) -> int:
-        return sum(1 for k in self._cache if k[0] != "geometry")
+        return len(self._sprites)
 
     def get(self, pose, view: tuple[float, float]) -> Sprite:
         key = (pose, view)
-        sprite = self._cache.get(key)
+        sprite = self._sprites.get(key)
         if sprite is None:
             sprite = self._render(pose, view)
-            self._cache[key] = sprite
+            self._sprites[key] = sprite
+            while len(self._sprites) > self.max_sprites:
+                self._sprites.popitem(last=False)
+        else:
+            self._sprites.move_to_end(key)
         return sprite
 
     def _render(self, pose, view) -> Sprite:
@@ -228,7 +240,7 @@ class SpriteBank:
         a = self.appearance
         hand, lock = _shared_hand()
         with lock:
-            hand.set_appearance(a.skin, a.palm, a.nail, a.sleeve, a.sleeve_start)
+            hand.set_appearance(a.skin, a.palm, a.nail, a.sleeve, a.sleeve_start, a.thickness)
             hand.set_lights(np.array(a.key_light), a.key, a.fill, a.ambient, a.tint)
             v = hand.render(pose_joints(pose, a.style), view[0], view[1])
         full = (v.hand | v.arm).astype(np.uint8)
@@ -272,7 +284,10 @@ class SpriteBank:
         key_angle = float(np.degrees(np.arctan2(-(by - ay), bx - ax)))
         hy, hx = np.nonzero(hmask > 0.5)
         hand_box = (float(hx.min()), float(hy.min()), float(hx.max() + 1), float(hy.max() + 1))
-        bgra = np.dstack([bgr * alpha[..., None], alpha]).astype(np.float32)
+        # uint8, colour premultiplied: a quarter of float32's memory, and faster to warp
+        bgra = np.dstack([bgr * alpha[..., None], alpha * 255.0]).round().clip(0, 255).astype(
+            np.uint8)
+        hmask = (hmask * 255.0).round().astype(np.uint8)
         arm = np.subtract(lm["elbow"], lm["palm_centre"])
         arm_dir = tuple(float(c) for c in arm / max(np.hypot(*arm), 1e-6))
         exit_ = _arm_exit(bgr, alpha, touches, arm_dir)

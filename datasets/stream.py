@@ -130,8 +130,6 @@ class _Camera:
         if not self.enabled:
             return img
         cv2 = _cv2()
-        if self.blur:
-            img = cv2.GaussianBlur(img, (3, 3), self.blur)
         gains = self.wb * self.light(t)
         curve = self._levels ** self.gamma
         lut = ((curve[:, None] * gains[None, :] - 0.5) * self.contrast + 0.5) * 255.0
@@ -484,6 +482,9 @@ class GestureStream:
                             borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         hand = cv2.warpAffine(sprite.hand, m, size, flags=cv2.INTER_LINEAR,
                               borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        if self.camera.enabled and self.camera.blur:
+            # a soft lens: the room is drawn soft already (Scene), so only the hand needs it
+            fg = cv2.GaussianBlur(fg, (3, 3), self.camera.blur)
         if blur > 1.5:  # motion blur over half the frame interval (a typical exposure)
             n = min(int(blur) | 1, 31)
             kernel = np.zeros((n, n), np.float32)
@@ -495,10 +496,10 @@ class GestureStream:
             kernel /= kernel.sum()
             fg = cv2.filter2D(fg, -1, kernel, borderType=cv2.BORDER_CONSTANT)
         roi = img[y0:y1, x0:x1]
-        alpha = fg[:, :, 3:4]
+        alpha = fg[:, :, 3:4].astype(np.float32) * (1.0 / 255.0)
         out = roi.astype(np.float32) * (1.0 - alpha) + fg[:, :, :3]
         roi[:] = np.clip(out, 0, 255).astype(np.uint8)
-        visible = (hand > 0.5).astype(np.uint8)
+        visible = (hand > 127).astype(np.uint8)
         if full_mask is not None:
             full_mask[y0:y1, x0:x1] = visible * 255
         if cv2.countNonZero(visible) < 4:
