@@ -229,7 +229,12 @@ class ChannelSpec:
 
 
 class ExperimentError(RuntimeError):
-    """Some sessions of an experiment failed; the message names their folders and the first error."""
+    """Some sessions of an experiment failed; the message names their folders and the first error.
+
+    ``run`` holds what `run_sessions` returns otherwise (counts and times).
+    """
+
+    run: dict = {}
 
 
 # ----------------------------------------------------------------------------- the plan
@@ -365,7 +370,7 @@ def _comparable(config: SessionConfig) -> dict:
 # ----------------------------------------------------------------------------- running
 def _run_one(key: str, config: dict, folder: str, channel: dict | None) -> dict:
     """Run (or resume) one session; plain data in and out so that it travels to any worker."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     try:
         from .session import run_session
 
@@ -374,9 +379,10 @@ def _run_one(key: str, config: dict, folder: str, channel: dict | None) -> dict:
         status = session_status(folder, cfg)
         if status != "done":
             run_session(cfg, folder, channel_factory=factory, resume=status == "partial", progress=False)
-        return {"key": key, "ok": True, "wall_s": time.perf_counter() - t0, "status": status}
+        return {"key": key, "ok": True, "wall_s": time.perf_counter() - t0,
+                "cpu_s": time.thread_time() - c0, "status": status}
     except Exception as exc:  # reported with its folder; the other sessions go on
-        return {"key": key, "ok": False, "wall_s": time.perf_counter() - t0,
+        return {"key": key, "ok": False, "wall_s": time.perf_counter() - t0, "cpu_s": time.thread_time() - c0,
                 "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()}
 
 
@@ -403,7 +409,8 @@ def run_sessions(sessions: Sequence[PlannedSession], out, *, channels: dict[str,
     Returns
     -------
     dict
-        ``{"planned", "kept", "ran", "wall_s"}`` (counts and this call's wall time).
+        ``{"planned", "kept", "ran", "wall_s", "cpu_s"}``: counts, this call's wall time and the
+        CPU time its sessions used (``timing.jsonl`` in ``out`` has one line per session).
 
     Raises
     ------
@@ -446,10 +453,13 @@ def run_sessions(sessions: Sequence[PlannedSession], out, *, channels: dict[str,
         bar = tqdm(total=sum(cost.values()), dynamic_ncols=True,
                    bar_format="{desc} {percentage:3.0f}%|{bar}| [{elapsed}<{remaining}]")
         bar.set_description_str(f"sessions 0/{len(pending)} ({kept} kept)")
-    failures, done = [], 0
+    failures, done, cpu = [], 0, 0.0
+    out.mkdir(parents=True, exist_ok=True)
     try:
         for result in _execute(calls, workers, scheduler):
             done += 1
+            cpu += result["cpu_s"]
+            _log_timing(out, result)
             if not result["ok"]:
                 failures.append(result)
             if bar is not None:
@@ -459,15 +469,27 @@ def run_sessions(sessions: Sequence[PlannedSession], out, *, channels: dict[str,
     finally:
         if bar is not None:
             bar.close()
+    info = {"planned": len(sessions), "kept": kept, "ran": len(pending), "wall_s": time.perf_counter() - t0,
+            "cpu_s": cpu}
     if failures:
         first = failures[0]
         names = ", ".join(str(out / "sessions" / f["key"]) for f in failures[:5])
         more = f" and {len(failures) - 5} more" if len(failures) > 5 else ""
-        raise ExperimentError(
+        error = ExperimentError(
             f"{len(failures)} of {len(pending)} sessions failed ({names}{more}); the others are "
             f"kept, rerun to retry. First error: {first['error']}\n{first['traceback']}"
         )
-    return {"planned": len(sessions), "kept": kept, "ran": len(pending), "wall_s": time.perf_counter() - t0}
+        error.run = info
+        raise error
+    return info
+
+
+def _log_timing(out: Path, result: dict) -> None:
+    """Append a session's wall and CPU time to ``out/timing.jsonl`` (what a run cost, for the record)."""
+    line = {"key": result["key"], "ok": result["ok"], "wall_s": round(result["wall_s"], 3),
+            "cpu_s": round(result["cpu_s"], 3), "status": result.get("status")}
+    with open(out / "timing.jsonl", "a", encoding="utf-8") as fh:
+        fh.write(json.dumps(line) + "\n")
 
 
 def _execute(calls: list[tuple], workers: int, scheduler):

@@ -19,7 +19,6 @@ import csv
 import io
 import json
 import os
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -272,8 +271,10 @@ def write_table1(out, sessions: Sequence[PlannedSession], *, design=None,
         md += ["", "## This run", "",
                f"{len(records)} of {len(sessions)} planned sessions finished; this run ran "
                f"{run_info.get('ran', 0)} and kept {run_info.get('kept', 0)} in "
-               f"{run_info.get('wall_s', 0) / 60:.1f} min wall time {run_info.get('where', '')} "
-               f"(the finished sessions' episodes add up to {total / 60:.1f} min of one worker)."]
+               f"{run_info.get('wall_s', 0) / 60:.1f} min wall time {run_info.get('where', '')}; "
+               f"its sessions used {run_info.get('cpu_s', 0) / 60:.1f} min of CPU (the finished "
+               f"sessions' episodes add up to {total / 60:.1f} min of one worker's wall time; "
+               "timing.jsonl has each session's)."]
     _write(paths["md"], "\n".join(md) + "\n")
     if any("dribble" in r.columns for r in records):
         paths["fig3"] = plot_fig3(records, out / "fig3.png")
@@ -386,13 +387,11 @@ def run_table1(out, design="paper", *, columns=None, channels=None, workers: int
     todo = plan_table1(design, selected)
     design_file(out, design, channels)
     failure = None
-    t0 = time.perf_counter()
     try:
         run = run_sessions(todo, out, channels=channels, workers=workers, scheduler=scheduler,
                            progress=progress)
     except ExperimentError as exc:
-        failure = exc
-        run = {"planned": len(todo), "ran": len(todo), "kept": 0, "wall_s": time.perf_counter() - t0}
+        failure, run = exc, dict(exc.run)
     run["where"] = (f"on the Dask cluster at {scheduler}" if scheduler is not None
                     else "in one process" if workers == 1 else f"with {workers} joblib worker processes")
     paths = write_table1(out, plan, design=design, run_info=run,
