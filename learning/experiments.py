@@ -33,6 +33,7 @@ import os
 import shutil
 import time
 import traceback
+from collections import Counter
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Callable, Iterable, Sequence
@@ -437,8 +438,14 @@ def run_sessions(sessions: Sequence[PlannedSession], out, *, channels: dict[str,
         if session_status(folder, s.config) != "done":
             pending.append(s)
     kept = len(sessions) - len(pending)
-    # Longest first: the last sessions to finish are then short ones, so the workers end together.
-    pending.sort(key=lambda s: -s.cost)
+    # In rounds: the first session of every (column, learner), then the second, ...; a run stopped
+    # early (a shared machine, a deadline) then has every row of the table. Longest first within
+    # a round, so that the workers end a round together.
+    rank, seen = {}, Counter()
+    for s in sessions:
+        rank[s.key] = seen[(s.columns, s.learner)]
+        seen[(s.columns, s.learner)] += 1
+    pending.sort(key=lambda s: (rank[s.key], -s.cost))
     calls = [(s.key, s.config.to_dict(), str(out / "sessions" / s.key),
               None if s.config.channel == "keyboard" else asdict(channels[s.config.channel]))
              for s in pending]
