@@ -6,6 +6,7 @@ generator it is given, so the same seed draws the same room.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,47 @@ def _cv2():
     import cv2
 
     return cv2
+
+
+_PHOTOS = ("coffee", "chelsea", "camera", "rocket", "coins", "brick", "grass", "gravel",
+           "astronaut", "page", "text", "immunohistochemistry", "stereo_motorcycle")
+
+
+@functools.lru_cache(maxsize=None)
+def _photo(name: str) -> np.ndarray:
+    """A photograph bundled with scikit-image, as BGR float32 (read-only data, loaded once)."""
+    import skimage.data
+
+    img = getattr(skimage.data, name)()
+    if isinstance(img, tuple):  # stereo_motorcycle: (left, right, disparity)
+        img = img[0]
+    img = np.asarray(img)
+    if img.ndim == 2:
+        img = np.repeat(img[:, :, None], 3, axis=2)
+    img = img[:, :, :3].astype(np.float32)
+    if img.max() <= 1.0:
+        img *= 255.0
+    img = img[:, :, ::-1].copy()
+    img.setflags(write=False)
+    return img
+
+
+def _photo_patch(rng, h, w) -> np.ndarray:
+    """A random crop of a real photograph resized to (h, w), its colours jittered."""
+    cv2 = _cv2()
+    src = _photo(str(rng.choice(_PHOTOS)))
+    sh, sw = src.shape[:2]
+    frac = rng.uniform(0.3, 1.0)
+    ch = max(int(sh * frac), 8)
+    cw = max(min(int(ch * w / max(h, 1)), sw), 8)
+    y0 = int(rng.integers(0, max(sh - ch, 0) + 1))
+    x0 = int(rng.integers(0, max(sw - cw, 0) + 1))
+    crop = src[y0:y0 + ch, x0:x0 + cw]
+    if rng.uniform() < 0.5:
+        crop = crop[:, ::-1]
+    out = cv2.resize(np.ascontiguousarray(crop), (w, h), interpolation=cv2.INTER_AREA)
+    gains = rng.uniform(0.75, 1.2, 3).astype(np.float32)
+    return out * gains * rng.uniform(0.7, 1.1)
 
 
 def random_colour(rng: np.random.Generator, sat=(0.0, 0.8), val=(0.15, 0.95)) -> np.ndarray:
@@ -104,7 +146,8 @@ class Scene:
         cv2 = _cv2()
         self.size = (int(size[0]), int(size[1]))
         w, h = self.size
-        self.kind = str(rng.choice(["office", "living-room", "lab", "plain-wall", "outdoor"]))
+        self.kind = str(rng.choice(["office", "living-room", "lab", "plain-wall", "outdoor",
+                                    "photo", "photo"]))
         img = self._room(rng, w, h)
         # surfaces are never flat in a photo: fine grain and mid-scale mottling everywhere
         img *= 1 + 0.04 * _smooth_noise(rng, h, w, (h // 3, w // 3))
@@ -133,6 +176,8 @@ class Scene:
         grad = ((xx - w / 2) * np.cos(ang) + (yy - h / 2) * np.sin(ang)) / max(w, h)
         img *= (1 + rng.uniform(0.2, 0.8) * grad)[..., None]
         img *= 1 + 0.08 * _smooth_noise(rng, h, w, (4, 5))
+        if self.kind == "photo":  # a real photograph behind the person, out of focus
+            img = cv2.GaussianBlur(_photo_patch(rng, h, w), (0, 0), rng.uniform(0.8, 2.5))
         if self.kind == "outdoor":
             sky = random_colour(rng, sat=(0.1, 0.5), val=(0.6, 1.0))
             horizon = int(h * rng.uniform(0.3, 0.6))
@@ -143,8 +188,8 @@ class Scene:
                 top = rng.integers(h // 10, horizon + 5)
                 img[top:h, x0:x0 + bw] = _texture(rng, h - top, min(bw, w - x0),
                                                   random_colour(rng, val=(0.1, 0.6)))
-        n_items = {"plain-wall": 2, "office": 9, "living-room": 8, "lab": 12, "outdoor": 4}[
-            self.kind]
+        n_items = {"plain-wall": 2, "office": 9, "living-room": 8, "lab": 12, "outdoor": 4,
+                   "photo": 2}[self.kind]
         for _ in range(rng.integers(n_items // 2 + 1, n_items + 2)):
             self._item(rng, img, w, h)
         if rng.uniform() < 0.8:  # a table or desk edge at the bottom
@@ -160,12 +205,16 @@ class Scene:
     def _item(self, rng, img, w, h):
         cv2 = _cv2()
         kind = rng.choice(["rect", "rect", "poster", "window", "circle", "shelf", "skin-thing",
-                           "lines", "plant"])
+                           "lines", "plant", "photo", "photo"])
         colour = random_colour(rng)
         x, y = int(rng.integers(-w // 8, w)), int(rng.integers(-h // 8, h))
         bw, bh = int(rng.integers(w // 12, w // 2)), int(rng.integers(h // 12, h // 2))
         x0, y0, x1, y1 = max(x, 0), max(y, 0), min(x + bw, w), min(y + bh, h)
-        if kind in ("rect", "poster", "shelf") and x1 > x0 and y1 > y0:
+        if kind == "photo" and x1 > x0 and y1 > y0:  # a picture, a screen, a book cover
+            img[y0:y1, x0:x1] = _photo_patch(rng, y1 - y0, x1 - x0)
+            cv2.rectangle(img, (x0, y0), (x1 - 1, y1 - 1), random_colour(rng).tolist(),
+                          int(rng.integers(1, 4)))
+        elif kind in ("rect", "poster", "shelf") and x1 > x0 and y1 > y0:
             img[y0:y1, x0:x1] = _texture(rng, y1 - y0, x1 - x0, colour)
             if kind == "poster":
                 for _ in range(rng.integers(1, 5)):
