@@ -112,6 +112,9 @@ class Design:
     """Episodes of a SARSA cart-pole run."""
     max_steps: int | None = None
     """Step cap per episode; None keeps the envs' own (5,000 for cart-pole, the optimum)."""
+    camera_max_steps: int | None = None
+    """Step cap per episode of the hand-gesture column (None: as ``max_steps``). Every camera
+    step renders and recognises frames, so a small design may cap these episodes shorter."""
     seed: int = 0
     """Root of every session's seed."""
     population_seed: int = 0
@@ -124,7 +127,7 @@ class Design:
             value = getattr(self, f.name)
             if f.name == "name":
                 ok, expected = isinstance(value, str) and bool(value), "a non-empty str"
-            elif f.name == "max_steps":
+            elif f.name in ("max_steps", "camera_max_steps"):
                 ok = value is None or (isinstance(value, int) and not isinstance(value, bool) and value >= 1)
                 expected = "None or an int >= 1"
             else:
@@ -152,8 +155,8 @@ DESIGNS: dict[str, Design] = {
     "quick": Design(
         name="quick", trials=1,
         dribble_subjects=3, dribble_episodes=15, dribble_sarsa_runs=4, dribble_sarsa_episodes=30,
-        cartpole_subjects=3, cartpole_episodes=30, camera_subjects=2, camera_episodes=15,
-        cartpole_sarsa_runs=4, cartpole_sarsa_episodes=100, plot_every=10,
+        cartpole_subjects=4, cartpole_episodes=40, camera_subjects=2, camera_episodes=15,
+        cartpole_sarsa_runs=4, cartpole_sarsa_episodes=150, camera_max_steps=1000, plot_every=10,
     ),
     # CI: the whole machinery on sessions of a few short episodes (seconds).
     "tiny": Design(
@@ -297,16 +300,21 @@ def plan_table1(design: Design | str = "paper", columns: Iterable[str] | None = 
         p = _PROBLEM_KEY[env]
         n_subjects, episodes = per_column[column]
         steps = _DRIBBLE_STEPS_GUESS if env == "dribble" else None
+        column_base = dict(base)
+        if channel == "camera" and d.camera_max_steps is not None:
+            column_base["max_steps"] = d.camera_max_steps
         for learner in (x for x in INTERACTIVE if x in learners):
             seeded = _learner_seed_param(learner)
             per_step = steps or _STEPS_GUESS[(env, learner)]
+            if column_base["max_steps"] is not None:
+                per_step = min(per_step, column_base["max_steps"])
             cost = episodes * per_step * (_CAMERA_COST if channel == "camera" else 1.0)
             for s in range(n_subjects):
                 for k in range(1, d.trials + 1):
                     params = {"seed": _seed(d.seed, p, 2, s, k, _LEARNER_KEY[learner])} if seeded else {}
                     cfg = SessionConfig(env=env, learner=learner, learner_params=params, subject=s,
                                         seed=_seed(d.seed, p, 0, s, k), episodes=episodes,
-                                        channel=channel, **base)
+                                        channel=channel, **column_base)
                     planned.append(PlannedSession(f"{env}-{channel}/{learner}/s{s:02d}-t{k}", (column,),
                                                   learner, s, k, cfg, cost))
         if "sarsa" in learners and env not in sarsa_done:

@@ -56,7 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="experiment folder (created; an existing one is resumed)")
     size = parser.add_mutually_exclusive_group()
     size.add_argument("--quick", action="store_true",
-                      help="a small version: 3 subjects x 1 trial, fewer episodes (a few minutes)")
+                      help="a small version: 2-4 subjects x 1 trial, fewer episodes (a few minutes)")
     size.add_argument("--design", choices=("paper", "quick", "tiny"), default=None,
                       help="the design by name (default paper; tiny: seconds, for CI)")
     parser.add_argument("--columns", nargs="+", choices=_COLUMNS, metavar="COLUMN",
