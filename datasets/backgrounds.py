@@ -274,13 +274,14 @@ class Scene:
         cx, cy = pw // 2, int(head_h * 0.62)
         shirt = random_colour(rng, val=(0.1, 0.9))
         # shoulders and neck
-        cv2.ellipse(rgb, (cx, ph), (int(pw * 0.48), int(ph * 0.42)), 0, 180, 360,
-                    shirt.tolist(), -1, cv2.LINE_AA)
-        cv2.ellipse(alpha, (cx, ph), (int(pw * 0.48), int(ph * 0.42)), 0, 180, 360, 1.0, -1,
-                    cv2.LINE_AA)
         neck = (tone * 0.8).tolist()
-        cv2.rectangle(rgb, (cx - head_w // 5, cy), (cx + head_w // 5, int(ph * 0.66)), neck, -1)
-        cv2.rectangle(alpha, (cx - head_w // 5, cy), (cx + head_w // 5, int(ph * 0.66)), 1.0, -1)
+        nw = int(head_w * 0.28)
+        cv2.rectangle(rgb, (cx - nw, cy), (cx + nw, int(ph * 0.66)), neck, -1)
+        cv2.rectangle(alpha, (cx - nw, cy), (cx + nw, int(ph * 0.66)), 1.0, -1)
+        cv2.ellipse(rgb, (cx, ph), (int(pw * 0.48), int(ph * 0.5)), 0, 180, 360,
+                    shirt.tolist(), -1, cv2.LINE_AA)
+        cv2.ellipse(alpha, (cx, ph), (int(pw * 0.48), int(ph * 0.5)), 0, 180, 360, 1.0, -1,
+                    cv2.LINE_AA)
         # face: shaded ellipse
         face = np.zeros((ph, pw), np.float32)
         cv2.ellipse(face, (cx, cy), (head_w // 2, head_h // 2), 0, 0, 360, 1.0, -1, cv2.LINE_AA)
