@@ -404,5 +404,31 @@ def run_table1(out, design="paper", *, columns=None, channels=None, workers: int
     return {"paths": paths, "run": run, "rows": summarise(records, plan)}
 
 
-NOTES = ""
+NOTES = """\
+## Why the numbers differ from the paper's
+
+These subjects are simulated (`handcoach.learning.teachers`), not the paper's 10 and 15 people,
+and that moves every column in known directions:
+
+- **The teacher knows the answer.** A simulated teacher's "right action" is the env's reference
+  controller (an LQR on cart-pole, the speed rule on dribbling). A COACH teacher holds the arrow
+  for sign(a* - a) whenever the action is off by more than its dead band, so the direction of a
+  correction is wrong only on the teacher's mistake rate (2-8 % of presses). COACH therefore
+  tends to reach the 5,000-step cap on cart-pole (AP 5,000 where people reached 4,317) when it
+  learns at all; a session that does not learn in time stays near the start (tens of steps),
+  which is why the spread of COACH's AP can be wide.
+- **No practice, no fatigue beyond the model.** The paper counts each subject's trials 3 and 4,
+  after two practice trials; a simulated subject neither improves with practice nor learns
+  what the learner needs. Trials are repeats with new seeds (new starts, delays, lapses).
+- **Evaluations are harder to give well at 50 Hz.** TAMER and ACTAMER hear reward/punishment
+  once per key press, at most a few presses a second, with a 0.25-0.4 s reaction delay: on
+  cart-pole they get feedback on a small fraction of the steps, and what they learn depends on
+  the credit window (uniform 0.2-0.8 s) matching the teacher's delay. People in the paper did
+  no better there (AP 150-196), but the exact level depends on the teacher model.
+- **SARSA(λ) meets our envs, not the paper's.** Its numbers depend on our cart-pole (40°
+  failure angle, five force levels), our dribbling simulator (a MuJoCo rewrite of ref. [18])
+  and the episodes it gets; the paper does not give its features' widths, α, λ or ε.
+- **EC is defined here**, since the paper does not define it (see above); the strict "band"
+  definition is given beside it and is much later for learners whose curves keep jumping.
+"""
 """Standing discussion of where simulated subjects and the paper's people differ (table1.md)."""
