@@ -22,36 +22,46 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=900)
     ap.add_argument("--direct-frames", type=int, default=40)
     ap.add_argument("--clips", type=int, default=2)
+    ap.add_argument("--streams", type=int, default=4, help="subjects (streams) to time")
     ap.add_argument("--size", default="320x240")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     w, h = (int(v) for v in args.size.split("x"))
 
     import cv2
+    import numpy as np
 
     cv2.setNumThreads(1)
     from handcoach.datasets import GESTURES, GestureStream, render_clips
     from handcoach.datasets.hand import POSES, HandModel
 
     fps = 30.0
-    stream = GestureStream(seed=args.seed, size=(w, h), fps=fps)
-    t0, k = 0.6, 0
-    horizon = args.frames / fps
-    while t0 < horizon:
-        stream.show(GESTURES[k % 5], t0, 1.2)
-        t0 += 1.2 + (0.5 if k % 2 else 1.6)
-        k += 1
-    t = time.perf_counter()
-    for i in range(args.frames):  # first pass renders each sprite once
-        stream.frame(i / fps)
-    first = time.perf_counter() - t
-    t = time.perf_counter()
-    for i in range(args.frames):
-        stream.frame(i / fps)
-    cached = time.perf_counter() - t
-    print(f"GestureStream {w}x{h}: {args.frames / cached:.0f} frames/s with cached sprites "
-          f"({1000 * cached / args.frames:.2f} ms/frame); first pass including "
-          f"{len(stream.sprites)} sprite renders: {args.frames / first:.0f} frames/s")
+    rates = []
+    for seed in range(args.seed, args.seed + args.streams):
+        stream = GestureStream(seed=seed, size=(w, h), fps=fps)
+        t0, k = 0.6, 0
+        horizon = args.frames / fps
+        while t0 < horizon:
+            stream.show(GESTURES[k % 5], t0, 1.2)
+            t0 += 1.2 + (0.5 if k % 2 else 1.6)
+            k += 1
+        t = time.perf_counter()
+        for i in range(args.frames):  # first pass renders each sprite once
+            stream.frame(i / fps)
+        first = time.perf_counter() - t
+        t = time.perf_counter()
+        for i in range(args.frames):
+            stream.frame(i / fps)
+        cached = time.perf_counter() - t
+        rates.append(args.frames / cached)
+        jpeg = f"JPEG q{stream.camera.jpeg}" if stream.camera.jpeg else "no JPEG"
+        print(f"GestureStream {w}x{h} seed {seed} ({jpeg}): {args.frames / cached:.0f} "
+              f"frames/s with cached sprites ({1000 * cached / args.frames:.2f} ms/frame); "
+              f"first pass with {len(stream.sprites)} sprite renders: "
+              f"{args.frames / first:.0f} frames/s")
+    stream_fps = float(np.median(rates))
+    print(f"GestureStream {w}x{h}: median {stream_fps:.0f} frames/s over {len(rates)} "
+          f"subjects (min {min(rates):.0f})")
 
     hand = HandModel(size=max(w, h))
     hand.set_appearance((0.8, 0.6, 0.48), (0.86, 0.66, 0.55), (0.9, 0.75, 0.72), None)
@@ -63,7 +73,7 @@ def main() -> None:
     print(f"direct MuJoCo render per frame ({max(w, h)}x{max(w, h)}, colour + mask, no "
           f"compositing): {args.direct_frames / direct:.1f} frames/s "
           f"({1000 * direct / args.direct_frames:.1f} ms/frame); the stream is "
-          f"{(args.frames / cached) / (args.direct_frames / direct):.0f}x faster")
+          f"{stream_fps / (args.direct_frames / direct):.0f}x faster")
 
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()

@@ -496,9 +496,10 @@ class GestureStream:
             kernel /= kernel.sum()
             fg = cv2.filter2D(fg, -1, kernel, borderType=cv2.BORDER_CONSTANT)
         roi = img[y0:y1, x0:x1]
-        alpha = fg[:, :, 3:4].astype(np.float32) * (1.0 / 255.0)
-        out = roi.astype(np.float32) * (1.0 - alpha) + fg[:, :, :3]
-        roi[:] = np.clip(out, 0, 255).astype(np.uint8)
+        # "over" with premultiplied colour: roi * (1 - alpha) + colour, saturating uint8 ops
+        inv = cv2.bitwise_not(fg[:, :, 3])
+        kept = cv2.multiply(roi, cv2.merge([inv, inv, inv]), scale=1.0 / 255.0)
+        roi[:] = cv2.add(kept, np.ascontiguousarray(fg[:, :, :3]))
         visible = (hand > 127).astype(np.uint8)
         if full_mask is not None:
             full_mask[y0:y1, x0:x1] = visible * 255
