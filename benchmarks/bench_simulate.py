@@ -55,6 +55,8 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=30)
     p.add_argument("--credit", type=float, nargs=2, metavar=("LOW", "HIGH"))
     p.add_argument("--fail-angle", type=float)
+    p.add_argument("--after-end", type=float, default=0.0,
+                   help="seconds the teacher's reaction after an episode's end still counts")
     p.add_argument("--out", type=Path, default=Path("/tmp/handcoach-bench"))
     p.add_argument("--json", type=Path, help="append the summary as one JSON line to this file")
     args = p.parse_args()
@@ -77,12 +79,14 @@ def main() -> None:
         teacherless = args.learner == "sarsa"
         cfg = SessionConfig(env=args.env, learner=args.learner, learner_params=params,
                             env_kwargs=env_kwargs, subject=None if teacherless else s, seed=s,
-                            episodes=args.episodes, plot_every=10_000)
+                            episodes=args.episodes, plot_every=10_000, after_end_s=args.after_end)
         tag = f"{args.env}-{args.learner}-{'r' if teacherless else 's'}{s}"
         if args.credit:
             tag += f"-credit{args.credit[0]}-{args.credit[1]}"
         if args.fail_angle is not None:
             tag += f"-fail{args.fail_angle:g}"
+        if args.after_end:
+            tag += f"-after{args.after_end:g}"
         out = args.out / tag
         shutil.rmtree(out, ignore_errors=True)
         t0 = time.perf_counter()
@@ -102,12 +106,12 @@ def main() -> None:
         vals = [r[key] if r[key] is not None else float("inf") for r in rows]
         return statistics.median(vals)
 
-    summary = {"env": args.env, "learner": args.learner, "credit": args.credit,
+    summary = {"env": args.env, "learner": args.learner, "credit": args.credit, "after_end": args.after_end,
                "fail_angle": args.fail_angle, "subjects": args.subjects, "episodes": args.episodes,
                "median_ec": med("ec"), "median_ec_smoothed": med("ec_smoothed"), "median_ap": med("ap"),
                "median_first5000": med("first5000") if args.env == "cartpole" else None,
                "wall_s": sum(r["wall_s"] for r in rows), "rows": rows}
-    print(f"MEDIAN {args.env} {args.learner} credit={args.credit}: EC {summary['median_ec']} "
+    print(f"MEDIAN {args.env} {args.learner} credit={args.credit} after_end={args.after_end}: EC {summary['median_ec']} "
           f"EC' {summary['median_ec_smoothed']} AP {summary['median_ap']:.1f} "
           f"first5000 {summary['median_first5000']} (total wall {summary['wall_s']:.0f} s)")
     if args.json:

@@ -110,6 +110,10 @@ class TeacherSource:
     def step(self, t, obs, action):
         self._send(t, self._signal(t, obs, action, self.learner_kind))
 
+    def after_end(self, t):
+        """The episode has ended; the teacher still reacts to its last moments."""
+        self._send(t, self.teacher.watch(t, self.learner_kind))
+
     def end_episode(self):
         if self.channel is not None:
             self.channel.close()
@@ -150,9 +154,26 @@ class EpisodeStats:
         }
 
 
+def _late_feedback(learner) -> Callable | None:
+    """How to hand ``learner`` one feedback that comes after its episode's last step.
+
+    COACH's ``correct(h, t_f, dim)`` and TAMER/ACTAMER's ``evaluate(h, t_f)`` credit the
+    recorded steps by the delay model, exactly as a feedback taken during the episode; None
+    when the learner has no such method (then feedback after the end is not given).
+    """
+    kind = getattr(learner, "listens_to", None)
+    if kind == "correction" and callable(getattr(learner, "correct", None)):
+        correct = learner.correct
+        return lambda fb: correct(fb.value, fb.t, fb.dim) if fb.kind == "correction" else None
+    if kind == "evaluation" and callable(getattr(learner, "evaluate", None)):
+        evaluate = learner.evaluate
+        return lambda fb: evaluate(fb.value, fb.t) if fb.kind == "evaluation" else None
+    return None
+
+
 def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_seed: int | None,
                 t0: float, dt: float, max_steps: int | None = None,
-                on_feedback: Callable | None = None) -> EpisodeStats:
+                on_feedback: Callable | None = None, after_end_s: float = 0.0) -> EpisodeStats:
     """Run one episode: act, step the env, let the source speak, take feedback, update.
 
     Parameters
@@ -173,6 +194,14 @@ def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_see
         Stop after this many steps even if the env has not ended the episode.
     on_feedback : callable, optional
         ``on_feedback(episode, step, taken)`` for every step that took feedback (the event log).
+    after_end_s : float, default 0
+        How long the teacher goes on reacting after the episode's last step (the fall it has
+        just seen). The clock runs on in steps of ``dt`` with the world frozen: the source is
+        called with ``source.after_end(t)`` if it has one, else ``source.step(t, last_obs,
+        last_action)``; what it says is logged at step numbers after the last step and given to
+        the learner before its credit history is cleared (credited to the episode's last steps
+        by the delay model). 0: feedback after the last step is lost, as when a session resets
+        the moment an episode ends.
 
     Returns
     -------
@@ -203,10 +232,34 @@ def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_see
                 on_feedback(episode, k, taken)
         update(obs, action, reward, taken, next_obs, terminated, t)
         ret += reward
-        obs = next_obs
+        obs_taken, obs = obs, next_obs
         k += 1
         if terminated or truncated:
             break
+    deliver = _late_feedback(learner) if after_end_s > 0 and k > 0 else None
+    if deliver is not None:
+        after_end = getattr(source, "after_end", None)
+        last_obs, last_action = obs_taken, action
+        n_steps = k
+        j = 0
+        while j * dt < after_end_s - 1e-9:
+            t = t0 + (n_steps + j) * dt
+            if after_end is not None:
+                after_end(t)
+            else:
+                src_step(t, last_obs, last_action)
+            taken = take(t + dt)
+            if taken:
+                n_fb += len(taken)
+                for fb in taken:
+                    if fb.value > 0:
+                        n_pos += 1
+                    else:
+                        n_neg += 1
+                    deliver(fb)
+                if on_feedback is not None:
+                    on_feedback(episode, n_steps + j, taken)
+            j += 1
     learner.end_episode()
     bus.take(math.inf)  # what arrives after the episode's last step belongs to no step
     stats.steps, stats.ret, stats.feedbacks = k, float(ret), n_fb

@@ -107,6 +107,9 @@ class SessionConfig:
     """Step cap per episode; None keeps the env's own (5,000 for cart-pole)."""
     reset_pause_s: float = 1.0
     """Session-clock time between episodes (the reset a person watches)."""
+    after_end_s: float = 0.0
+    """How long feedback given after an episode's last step still counts (<= reset_pause_s):
+    a person reacting to the fall they just saw. 0 (default): the reset cuts the reaction off."""
     plot_every: int = 5
     """Redraw ``curve.png`` every this many episodes (and at the end)."""
 
@@ -146,6 +149,8 @@ class SessionConfig:
             raise bad("max_steps", "None or an int >= 1")
         if not (isinstance(self.reset_pause_s, (int, float)) and 0 <= self.reset_pause_s < math.inf):
             raise bad("reset_pause_s", "a number of seconds >= 0")
+        if not (isinstance(self.after_end_s, (int, float)) and 0 <= self.after_end_s <= self.reset_pause_s):
+            raise bad("after_end_s", f"a number of seconds in [0, reset_pause_s = {self.reset_pause_s}]")
         if isinstance(self.plot_every, bool) or not isinstance(self.plot_every, int) or self.plot_every < 1:
             raise bad("plot_every", "an int >= 1")
 
@@ -327,6 +332,7 @@ class Session:
                                 env, learner, bus, source, episode=episode,
                                 env_seed=int(seeds["env"].generate_state(1)[0]),
                                 t0=t_next, dt=dt, max_steps=cfg.max_steps, on_feedback=log.write,
+                                after_end_s=cfg.after_end_s,
                             )
                         finally:
                             source.end_episode()

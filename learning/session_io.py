@@ -218,7 +218,12 @@ class SessionFolder:
         the folder as it was.
         """
         meta = self.read_meta()
-        stored = dict(meta["config"])
+        try:
+            # Through the dataclass, so a field added since the folder was written compares
+            # at its default.
+            stored = _jsonable(type(config).from_dict(dict(meta["config"]), where=str(self.config_path)).to_dict())
+        except (TypeError, ValueError) as exc:
+            raise SessionResumeError(f"{self.config_path}: not a valid session config ({exc}).") from None
         given = _jsonable(config.to_dict())
         diffs = [
             f"{k}: folder has {stored.get(k)!r}, asked for {given.get(k)!r}"

@@ -301,6 +301,11 @@ class SimulatedTeacher:
             cut = bisect.bisect_left(times, t - _HISTORY_S)
             if cut > 1024:
                 del times[:cut], self._errors[:cut]
+        return self.watch(t, learner_kind)
+
+    def watch(self, t: float, learner_kind: str | None) -> Signal:
+        """What the teacher means at ``t`` when the agent takes no new step (the episode has
+        ended, and the teacher is still reacting to what it saw last)."""
         if learner_kind is None:
             return _NO_SIGNAL
 

@@ -43,6 +43,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--credit", type=float, nargs=2, metavar=("LOW", "HIGH"),
                         help="credit window in seconds for the learner's uniform delay "
                              "(default the learner's: 0.2 0.8)")
+    parser.add_argument("--after-end", type=float, metavar="S",
+                        help="seconds after an episode ends during which the teacher's reaction "
+                             "to its end still counts, credited to its last steps (default 0: "
+                             "the reset cuts it off; at most 1, the pause between episodes)")
     parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                         help="a learner constructor parameter, VALUE as JSON (repeatable), "
                              "e.g. --param beta=0.3")
@@ -88,6 +92,8 @@ def build_config(args):
         given["episodes"] = args.episodes
     if args.max_steps is not None:
         given["max_steps"] = args.max_steps
+    if args.after_end is not None:
+        given["after_end_s"] = args.after_end
     if args.channel is not None:
         given["channel"] = args.channel
     if args.gestures is not None:
@@ -146,12 +152,14 @@ def run(args) -> int:
     if not result.rows:
         print(f"{folder}: no episode finished.")
         return 1
-    perf = "steps balanced" if config.env == "cartpole" else result.performance.replace("_", " ")
+    perf = {"return": "return", "mean_reward": "reward per step"}.get(result.performance, result.performance)
+    if config.env == "cartpole":
+        perf = "steps balanced"
     ec = "not settled" if result.ec is None else str(result.ec)
     print(f"{config.learner} on {config.env}: {len(result.rows)} episodes -> {result.folder}")
     print(f"AP  {result.ap:,.1f}  (mean {perf} of the last 5 episodes)")
     print(f"EC  {ec}  (first episode from which every episode is within 10 % of AP)")
-    print(f"EC' {result.ec_smoothed}  (first episode whose 5-episode mean reaches 90 % of AP)")
+    print(f"EC' {result.ec_smoothed}  (first episode from which the mean of 5 reaches 90 % of AP)")
     if config.env == "cartpole":
         cap = max(r["steps"] for r in result.rows)
         top = first_episode_reaching([r["steps"] for r in result.rows], 5000)

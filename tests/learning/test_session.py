@@ -68,7 +68,10 @@ class OneWeight:
     def update(self, obs, action, reward, feedback, next_obs, terminated, t):
         for fb in feedback:
             if fb.kind == "correction":
-                self.w += 0.01 * fb.value
+                self.correct(fb.value, fb.t)
+
+    def correct(self, h, t_f, dim=None):
+        self.w += 0.01 * h
 
     def end_episode(self):
         pass
@@ -265,3 +268,39 @@ def test_run_episode_gives_each_step_the_feedback_said_before_it_ends():
     assert stats.steps == 10 and stats.feedbacks == 3
     assert (stats.positive, stats.negative) == (2, 1)
     assert learner.w == pytest.approx(0.51)
+
+
+def test_feedback_after_the_last_step_counts_only_within_after_end_s():
+    # The episode lasts 10 steps (0.5 s); a correction comes 0.3 s after its end.
+    for after_end_s, expected_w in ((0.0, 0.5), (0.5, 0.51)):
+        bus = FeedbackBus()
+        source = _Scripted(bus, [Feedback(0.8, "correction", 1, "replay")])
+        learner = OneWeight(w=0.5)
+        seen = []
+        stats = run_episode(DriftEnv(10), learner, bus, source, episode=1, env_seed=0, t0=0.0,
+                            dt=DriftEnv.dt, after_end_s=after_end_s,
+                            on_feedback=lambda e, k, taken: seen.append(k))
+        assert stats.steps == 10 and stats.t_end == pytest.approx(0.5)
+        assert learner.w == pytest.approx(expected_w)
+        assert seen == ([] if after_end_s == 0 else [15])  # logged at the tick after the end
+        assert stats.feedbacks == len(seen)
+
+
+def test_teacher_goes_on_reacting_after_the_end_without_inventing_steps():
+    from handcoach.learning.teachers import Traits
+
+    traits = Traits(reaction_mean=0.3, reaction_sd=0.0, lapse_start=0.0, lapse_end=0.0,
+                    mistake_rate=0.0)
+    teacher = SimulatedTeacher(None, traits, np.random.default_rng(0), controller=lambda o: np.array([1.0]))
+    source = TeacherSource(teacher, FeedbackBus(), "correction")
+    from handcoach.learning.session import episode_seeds
+
+    source.start_episode(1, episode_seeds(0, 1), 0.0)
+    for k in range(10):  # 0.2 s of a wrong action: too short for a 0.3 s reaction
+        source.step(k * 0.02, np.zeros(1), np.zeros(1))
+    assert source.bus.pending() == 0
+    for k in range(10, 30):
+        source.after_end(k * 0.02)
+    assert len(teacher._times) == 10
+    taken = source.bus.take(1.0)
+    assert taken and taken[0].t == pytest.approx(0.30) and {fb.value for fb in taken} == {1}
