@@ -138,6 +138,7 @@ class CameraStudio:
         self.recognizer = GestureRecognizer(model)
         self.recorder = recorder
         self._intent = self.timing.idle
+        self._latched = None   # a feedback gesture decided on and not yet shown
         self._cur = None       # the Hold being shown (its end is moved along while it lasts)
         self._next = None      # the Hold the hand is moving to
         self._i = 0            # next frame index
@@ -174,15 +175,21 @@ class CameraStudio:
                 return  # the hand is on its way to the next gesture: nothing to decide
             self._cur, self._next = self._next, None
         cur = self._cur
+        # A press shorter than a frame, or made while another gesture is still being shown,
+        # is still shown: the person decided to make that gesture.
+        want = self._latched if self._latched is not None else self._intent
         if cur is None:  # the first frame: the hand comes into view with the idle pose
-            self._schedule(self._intent, t + self.stream.approach)
+            self._schedule(tm.idle, t + self.stream.approach)
             return
+        if want == cur.gesture:
+            self._latched = None
         step = 1.0 / self.fps
         minimum = tm.min_idle_s if cur.gesture == tm.idle else tm.min_hold_s
-        if self._intent != cur.gesture and t >= cur.start + minimum:
+        if want != cur.gesture and t >= cur.start + minimum:
             # let go now; the next gesture is formed change_s later
             self._cur = self.stream.set_end(cur, max(t, cur.start + step))
-            self._schedule(self._intent, t + tm.change_s)
+            self._schedule(want, t + tm.change_s)
+            self._latched = None
         elif cur.end <= t + step:
             self._cur = self.stream.set_end(cur, t + 2 * step)
 
@@ -212,7 +219,10 @@ class CameraStudio:
             self._i += 1
 
     def intend(self, gesture: str) -> None:
+        """What the teacher means from now on (a gesture name; the idle pose for nothing)."""
         self._intent = gesture
+        if gesture != self.timing.idle:
+            self._latched = gesture
 
     def close(self) -> None:
         """Finish the recording, if any."""

@@ -146,6 +146,7 @@ class VideoFrames:
         self.period = max(self.end, float(self.times[-1]) + 1.0 / self.fps)
         self.lap = 0
         self._it = None
+        self._done = False      # every frame read (and not looping)
         self._next = None       # the (t, frame) read ahead but not yet due
         self.frames_read = 0
 
@@ -155,6 +156,8 @@ class VideoFrames:
         return self.end
 
     def _read_one(self):
+        if self._done:
+            return None
         if self._it is None:
             self._it = self.clip.frames()
         try:
@@ -162,6 +165,7 @@ class VideoFrames:
         except StopIteration:
             self._it = None
             if not self.loop:
+                self._done = True
                 return None
             self.lap += 1
             self._it = self.clip.frames()

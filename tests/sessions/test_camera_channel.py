@@ -1,0 +1,87 @@
+"""The camera channel: the teacher's signal shown as a gesture, read back by the recogniser."""
+import json
+
+import pytest
+
+from handcoach.gestures.camera_channel import CameraStudio, GestureTiming, signal_gesture
+from handcoach.learning import FeedbackBus, Signal
+
+
+def _studio(model, **kw):
+    kw.setdefault("size", (160, 120))
+    return CameraStudio(model, dt=0.02, subject=0, seed=1, **kw)
+
+
+def test_signals_map_to_the_papers_gestures():
+    assert signal_gesture(Signal("correction", 1)) == "positive"
+    assert signal_gesture(Signal("correction", -1)) == "negative"
+    assert signal_gesture(Signal("evaluation", 1)) == "reward"
+    assert signal_gesture(Signal("evaluation", -1)) == "punishment"
+    assert signal_gesture(Signal()) == "neutral"
+
+
+def test_a_one_step_press_is_shown_for_the_minimum_hold_after_a_change(gesture_model):
+    studio = _studio(gesture_model, scene=False, effects=False)
+    ch = studio.channel(FeedbackBus())
+    t, dt = 0.0, 0.02
+    for k in range(150):                       # 3 s: neutral, one step of "more", neutral
+        sig = Signal("correction", 1) if k == 60 else Signal()
+        ch.send(k * dt, sig)
+    holds = studio.stream.holds
+    assert [h.gesture for h in holds][:3] == ["neutral", "positive", "neutral"]
+    first, pos, after = holds[:3]
+    assert first.start == pytest.approx(0.5)               # the hand comes into view first
+    assert pos.start - first.end == pytest.approx(GestureTiming().change_s)
+    assert pos.end - pos.start >= GestureTiming().min_hold_s - 1e-9
+    assert after.start - pos.end == pytest.approx(GestureTiming().change_s)
+    assert studio.frames == int(149 * dt * 30 + 0.02 * 30) + 1   # frames up to the last step's end
+
+
+def test_only_what_the_recogniser_saw_reaches_the_bus(gesture_model):
+    studio = _studio(gesture_model)
+    bus = FeedbackBus()
+    ch = studio.channel(bus)
+    got = []
+    for k in range(200):                       # hold "more" from 1 s to 3 s
+        t = k * 0.02
+        ch.send(t, Signal("correction", 1) if 50 <= k < 150 else Signal())
+        got += bus.take(t + 0.02)
+    assert all(fb.source == "gestures" for fb in got)
+    assert all(abs(fb.t * 30 - round(fb.t * 30)) < 1e-6 for fb in got)   # at frame times
+    corrections = [fb for fb in got if fb.kind == "correction"]
+    assert corrections and corrections[0].t > 1.0 + GestureTiming().change_s  # late, as a gesture is
+    s = studio.stats()
+    assert s["frames"] == 121 and s["render_s_per_s"] > 0 and s["recognise_s_per_s"] > 0
+
+
+def test_simulate_through_the_camera_channel_replays_from_its_teacher_video(tmp_path, gesture_model, gesture_model_path, capsys):
+    """The frames the camera channel showed, recorded, teach the same session via teach --video."""
+    from handcoach.cli import main
+    from handcoach.gestures.frames import FrameRecorder
+    from handcoach.learning.session import Session, SessionConfig
+
+    cfg = SessionConfig(env="cartpole", learner="coach", subject=2, episodes=2, seed=4,
+                        channel="camera", max_steps=60)
+    rec = FrameRecorder(tmp_path / "teacher.mkv", fps=30.0, times=False)
+    studio = CameraStudio(gesture_model, dt=0.02, subject=2, seed=4, recorder=rec)
+    Session(cfg, tmp_path / "live", channel_factory=studio.channel).run(progress=False)
+    studio.close()
+    assert main(["teach", "--video", str(tmp_path / "teacher.mkv"), "--gestures", str(gesture_model_path),
+                 "--seed", "4", "--max-steps", "60", "--episodes", "2", "--out", str(tmp_path / "again"),
+                 "--quiet"]) == 0
+    live, again = tmp_path / "live", tmp_path / "again"
+    assert (again / "episodes.csv").read_text() == (live / "episodes.csv").read_text()
+    assert (again / "events.jsonl").read_text() == (live / "events.jsonl").read_text()
+
+
+def test_simulate_command_takes_the_camera_channel(tmp_path, gesture_model_path, capsys):
+    from handcoach.cli import main
+
+    out = tmp_path / "s"
+    assert main(["simulate", "--subject", "1", "--episodes", "2", "--max-steps", "40", "--channel", "camera",
+                 "--gestures", str(gesture_model_path), "--out", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "camera channel:" in text and "per simulated second" in text
+    assert json.loads((out / "config.json").read_text())["config"]["channel"] == "camera"
+    assert main(["simulate", "--channel", "camera", "--episodes", "1", "--out", str(tmp_path / "t")]) == 2
+    assert "needs --gestures" in capsys.readouterr().err
