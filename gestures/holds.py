@@ -41,9 +41,6 @@ class StillnessConfig:
     """Motion above the still threshold for this many frames in a row ends a hold."""
     min_motion: float = 0.01
     """A window whose motion peak is below this fraction of the frame saw no hand come in."""
-    min_area: float = 0.5
-    """A still run must show a foreground at least this fraction of the window's largest (the
-    raised hand and arm), which rules out the still frames before the hand comes in."""
     lag_s: float = 0.2
     """Motion compares each frame with the one this long before: a hand travelling in changes
     much over that time, a tremor or a small drift does not add up."""
@@ -290,16 +287,28 @@ def tighten(prompts, meter: StillnessMeter) -> list[HeldSegment]:
         hi = min(wend, n)
         best, best_key = None, None
         seg_motion = motion[first + 1:wend]
-        if len(seg_motion) and seg_motion.max() >= c.min_motion and hi > lo:
+        # The scale is the smaller of the two bursts, coming in and going out, so that a
+        # lamp switched during one of them does not raise the thresholds above the other.
+        mid = min(max(frame((p.start + p.end) / 2), first + 2), wend - 1)
+        bursts = [float(m.max()) for m in (motion[first + 1:mid], motion[mid:wend]) if len(m)]
+        bursts = [b for b in bursts if b >= c.min_motion]
+        peak = min(bursts) if bursts else 0.0
+        if peak >= c.min_motion and hi > lo:
             low = float(np.percentile(seg_motion, 20))
-            thr = low + c.still_fraction * (float(seg_motion.max()) - low)
-            biggest = float(area[first:wend].max())
-            high = low + c.break_fraction * (float(seg_motion.max()) - low)
-            still = _hysteresis(motion, thr, high, c.break_frames)
+            thr = low + c.still_fraction * (peak - low)
+            high = low + c.break_fraction * (peak - low)
             lag = meter.lag
-            for a, b in still_runs(still, lo, hi):
-                s, e = a - lag, b  # changes a..b-1 still: frames a-lag .. b-1 alike
-                if e - s < min_len or np.median(area[s:e]) < c.min_area * biggest:
+            # Calm stretches (no motion above `high`: entering and leaving are the window's
+            # bursts), trimmed at both ends to where motion falls under `thr` (the burst's
+            # tail); a drift or tremor inside a hold does not split it.
+            for a, b in still_runs(motion <= high, lo, hi):
+                quiet = np.flatnonzero(motion[a:b] <= thr)
+                if not len(quiet):
+                    continue
+                entered = np.any(motion[first + 1:a] > high)  # the hand came in first
+                a, b = a + int(quiet[0]), a + int(quiet[-1]) + 1
+                s, e = max(a - lag, 0), b  # changes a..b-1 still: frames a-lag .. b-1 alike
+                if e - s < min_len or not entered:
                     continue
                 key = (min(e, pe) - max(s, ps), e - s)
                 if key[0] > 0 and (best_key is None or key > best_key):

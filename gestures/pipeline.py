@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from handcoach.gestures.decoder import GestureEvent, HoldDecoder
-from handcoach.gestures.roi import ColourEdgeROI, MotionROI
+from handcoach.gestures.roi import ColourEdgeROI, MotionROI, box_iou
 from handcoach.gestures.tracking import HandTracker
 
 __all__ = ["RecognizerConfig", "HandFinder", "HandObservation", "GestureRecognizer", "FrameResult",
@@ -40,6 +40,8 @@ class RecognizerConfig:
     """Blank the subtracted background inside the window (the descriptor ignores it)."""
     freeze_margin: float = 0.5
     """The background stops learning inside the tracked box grown by this fraction."""
+    max_tracks: int = 3
+    """Hand candidates tracked at once (other movers are tracked too; the SVMs pick the hand)."""
     reuse_tolerance: float = 0.5
     """A window whose mean absolute difference from the last classified one is at most this
     (grey levels) keeps the last label: a still hand is not classified again."""
@@ -60,6 +62,10 @@ class RecognizerConfig:
         if isinstance(self.window_side, bool) or not isinstance(self.window_side, int) or self.window_side < 8:
             raise ValueError(
                 f"The 'window_side' field of RecognizerConfig must be an int >= 8. Got {self.window_side!r} instead."
+            )
+        if isinstance(self.max_tracks, bool) or not isinstance(self.max_tracks, int) or self.max_tracks < 1:
+            raise ValueError(
+                f"The 'max_tracks' field of RecognizerConfig must be an int >= 1. Got {self.max_tracks!r} instead."
             )
         for name in ("box_margin", "freeze_margin", "reuse_tolerance"):
             v = getattr(self, name)
@@ -93,6 +99,9 @@ class HandObservation:
     """The Kalman-filtered hand box (None without a track)."""
     window: np.ndarray | None
     """The normalised hand window ``(side, side)`` uint8 (0 = background), None without a track."""
+    tracks: list = field(default_factory=list)
+    """Every confirmed track as ``(track_id, box, window)``, oldest first (``box``/``window``
+    above are the first)."""
 
 
 def _as_bgr_or_grey(frame, where):
@@ -114,7 +123,11 @@ def _as_bgr_or_grey(frame, where):
 
 
 class HandFinder:
-    """ROI (motion + colour edges) -> Kalman-tracked box -> normalised hand window.
+    """ROI (motion + colour edges) -> Kalman-tracked boxes -> normalised hand windows.
+
+    Every hand candidate of the motion branch (up to ``config.max_tracks``) gets its own
+    `HandTracker`; candidates are assigned to tracks by IoU with the track's box, unassigned
+    ones start new tracks. The background is frozen inside every tracked box.
 
     Parameters
     ----------
@@ -126,19 +139,27 @@ class HandFinder:
         c = self.config
         self.motion = MotionROI(**c.motion)
         self.edges = ColourEdgeROI(**c.edges)
-        self.tracker = HandTracker(**c.tracker)
+        HandTracker(**c.tracker)  # validates the parameters once, here
         self.reset()
 
     def reset(self) -> None:
         """Start a new stream (any frame size)."""
         self.motion.reset()
         self.edges.reset()
-        self.tracker.reset()
+        self.tracks: list[HandTracker] = []
+        self._next_id = 0
         self._size = None
         self._frame = None
         self._small = None
-        self._hand_mask = None
         self._moving = None
+
+    @property
+    def tracker(self):
+        """The oldest confirmed track (or an inactive one)."""
+        for tr in self.tracks:
+            if tr.active:
+                return tr
+        return HandTracker(**self.config.tracker)
 
     def _setup(self, frame):
         h, w = frame.shape[:2]
@@ -160,22 +181,44 @@ class HandFinder:
         self._frame = frame
         small = frame if self._scale == 1 else cv2.resize(frame, self._work, interpolation=cv2.INTER_AREA)
         self._small = small
-        freeze = self._grown(self.tracker.box, self.config.freeze_margin)
+        margin = self.config.freeze_margin
+        freeze = [self._grown(tr._state_box(), margin) for tr in self.tracks if tr._kf is not None] or None
         m = self.motion(small, freeze)
         e = self.edges(small, freeze)
-        box = self.tracker.update(m.box, t)
         self._moving = cv2.bitwise_or(self.motion.foreground, e.mask)
-        if box is None:
-            self._hand_mask = None
-            return HandObservation(self._to_frame(m.box), None, None)
-        # The paper: the moving-edge blob intersected with the Kalman-filtered box.
-        x, y, w, h = (int(round(v)) for v in box)
-        inside = np.zeros_like(self._moving)
-        x0, y0 = max(x, 0), max(y, 0)
-        inside[y0:y + h, x0:x + w] = self._moving[y0:y + h, x0:x + w]
-        self._hand_mask = inside
-        full_box = self._to_frame(box)
-        return HandObservation(self._to_frame(m.box), full_box, self.window(full_box))
+        self._associate([c.box for c in m.candidates], t)
+        tracks = []
+        for tr in self.tracks:
+            box = tr.box
+            if box is not None:
+                full = self._to_frame(box)
+                tracks.append((tr.track_id, full, self.window(full)))
+        first = tracks[0] if tracks else (None, None, None)
+        return HandObservation(self._to_frame(m.box), first[1], first[2], tracks)
+
+    def _associate(self, boxes, t):
+        """Greedy IoU assignment of candidate boxes to tracks (oldest first), then births."""
+        free = list(range(len(boxes)))
+        for tr in self.tracks:
+            best, best_iou = None, tr.gate
+            if tr._kf is not None:
+                ref = tr._state_box()
+                for j in free:
+                    iou = box_iou(ref, boxes[j])
+                    if iou >= best_iou:
+                        best, best_iou = j, iou
+            if best is not None:
+                free.remove(best)
+            tr.update(None if best is None else boxes[best], t)
+        self.tracks = [tr for tr in self.tracks if tr._kf is not None]
+        for j in free:
+            if len(self.tracks) >= self.config.max_tracks:
+                break
+            tr = HandTracker(**self.config.tracker)
+            tr.track_id = self._next_id
+            self._next_id += 1
+            tr.update(boxes[j], t)
+            self.tracks.append(tr)
 
     def _grown(self, box, margin):
         if box is None:
@@ -193,8 +236,9 @@ class HandFinder:
         """The normalised window of ``box`` (frame pixels) on the last frame: square, grey,
         ``window_side`` pixels, background blanked to 0 if ``mask_background``.
 
-        ``restrict``: keep only the moving pixels inside the tracked box (the pipeline); False
-        keeps every moving pixel (training windows cut at annotated boxes)."""
+        ``restrict``: keep only the moving pixels inside ``box`` itself — the paper's moving
+        edges intersected with the filtered box (the pipeline); False keeps every moving pixel
+        of the square (training windows cut at annotated boxes)."""
         if self._frame is None or box is None:
             return None
         c = self.config
@@ -212,10 +256,19 @@ class HandFinder:
         if not c.mask_background:
             return win
         np.maximum(win, 1, out=win)
-        mask_src = self._hand_mask if (restrict and self._hand_mask is not None) else self._moving
         k = self._scale
-        m = _crop_padded(mask_src, int(round(x0 * k)), int(round(y0 * k)), max(1, int(round(s * k))))
+        ms = max(1, int(round(s * k)))
+        m = _crop_padded(self._moving, int(round(x0 * k)), int(round(y0 * k)), ms)
         m = cv2.resize(m, (n, n), interpolation=cv2.INTER_LINEAR)
+        if restrict:
+            # zero the square outside the box itself (window pixels per frame pixel: n / s)
+            f = n / s
+            bx0, by0 = int(round((x - x0) * f)), int(round((y - y0) * f))
+            bx1, by1 = int(round((x + w - x0) * f)), int(round((y + h - y0) * f))
+            m[:, :max(bx0, 0)] = 0
+            m[:, max(bx1, 0):] = 0
+            m[:max(by0, 0), :] = 0
+            m[max(by1, 0):, :] = 0
         win[m < 128] = 0
         return win
 
@@ -277,8 +330,7 @@ class GestureRecognizer:
         self._threshold = float(model.classifier.threshold)
         self._reuse = float(model.config.reuse_tolerance)
         self.last: FrameResult | None = None
-        self._last_window = None
-        self._last_label = ("none", 0.0)
+        self._cache = {}
         self.frames = 0
         self.seconds = 0.0
 
@@ -287,7 +339,7 @@ class GestureRecognizer:
         self.finder.reset()
         self.decoder.reset()
         self.last = None
-        self._last_window = None
+        self._cache = {}
 
     @property
     def current_hold(self):
@@ -306,18 +358,23 @@ class GestureRecognizer:
         """Process one frame at time ``t`` (seconds); returns the holds that started on it."""
         start = time.perf_counter()
         obs = self.finder(frame, t)
-        win = obs.window
-        if win is None:
-            label, score = "none", 0.0  # nothing tracked: no classification at all
-            self._last_window = None
-        elif (self._last_window is not None
-              and cv2.norm(win, self._last_window, cv2.NORM_L1) <= self._reuse * win.size):
-            label, score = self._last_label  # the hand has not changed: same answer
-        else:
-            label, score, _ = self.classify(win)
-            self._last_window, self._last_label = win, (label, score)
+        best = None  # (score, label, box) of the most gesture-like track
+        cache = {}
+        for tid, box, win in obs.tracks:
+            prev = self._cache.get(tid)
+            if prev is not None and cv2.norm(win, prev[0], cv2.NORM_L1) <= self._reuse * win.size:
+                label, score = prev[1], prev[2]  # the hand has not changed: same answer
+                cache[tid] = prev
+            else:
+                label, score, _ = self.classify(win)
+                cache[tid] = (win, label, score)
+            if best is None or score > best[0]:
+                best = (score, label, box)
+        self._cache = cache
+        # nothing tracked: no classification at all
+        score, label, box = best if best is not None else (0.0, "none", None)
         ev = self.decoder.update(t, label, score)
-        self.last = FrameResult(t, obs.roi_box, obs.box, label, score)
+        self.last = FrameResult(t, obs.roi_box, box, label, score)
         self.seconds += time.perf_counter() - start
         self.frames += 1
         return [] if ev is None else [ev]

@@ -13,12 +13,12 @@ learned there (learning rate 0), so a held hand is not absorbed into the backgro
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
-__all__ = ["RoiResult", "MotionROI", "ColourEdgeROI", "box_iou"]
+__all__ = ["RoiResult", "MotionROI", "ArmCut", "ColourEdgeROI", "box_iou"]
 
 
 @dataclass
@@ -33,11 +33,14 @@ class RoiResult:
         255 on the candidate's pixels (the largest blob, or the kept moving edges), 0 elsewhere.
     area : int
         Number of pixels in the candidate.
+    candidates : list of RoiResult
+        `MotionROI`: every hand candidate, largest first (this result is the first).
     """
 
     box: tuple[int, int, int, int] | None
     mask: np.ndarray
     area: int = 0
+    candidates: list = field(default_factory=list)
 
 
 def box_iou(a, b) -> float:
@@ -65,10 +68,12 @@ def _check_number(value, name, owner, low, high=None, integer=False):
 
 
 def _freeze_mask(shape, freeze, out):
-    """255 where the background may learn, 0 inside the ``freeze`` box."""
+    """255 where the background may learn, 0 inside the ``freeze`` box (or list of boxes)."""
     out.fill(255)
-    if freeze is not None:
-        x, y, w, h = freeze
+    if freeze is None:
+        return out
+    boxes = [freeze] if len(freeze) == 4 and not isinstance(freeze[0], (tuple, list)) else freeze
+    for x, y, w, h in boxes:
         x0, y0 = max(int(x), 0), max(int(y), 0)
         x1, y1 = min(int(x + w), shape[1]), min(int(y + h), shape[0])
         if x1 > x0 and y1 > y0:
@@ -100,11 +105,16 @@ class MotionROI:
         Grey-level difference (max over colour channels) above which a pixel moves.
     min_area : float, default=0.004
         Smallest blob kept, as a fraction of the frame area.
-    open_size, close_size : int, default=3, 9
+    open_size, close_size : int, default=3, 5
         Morphological opening (removes speckle) and closing (merges adjacent blobs) kernels.
     reset_fraction : float, default=0.6
         When more than this fraction of the frame moves at once (the camera moved, the light
         switched) the background is re-learnt from the current frame.
+    arm_cut : bool, default=True
+        Keep only the hand end of a blob that enters from a frame border (`ArmCut`).
+    max_candidates : int, default=3
+        The largest blobs kept as hand candidates (``RoiResult.candidates``); the tracker
+        follows each and the SVMs tell the hand from other movers.
 
     Examples
     --------
@@ -117,7 +127,7 @@ class MotionROI:
     """
 
     def __init__(self, alpha=0.05, alpha_foreground=0.002, threshold=22.0, min_area=0.004,
-                 open_size=3, close_size=9, reset_fraction=0.6):
+                 open_size=3, close_size=5, reset_fraction=0.6, arm_cut=True, max_candidates=3):
         _check_number(alpha, "alpha", "MotionROI", 0.0, 1.0)
         _check_number(alpha_foreground, "alpha_foreground", "MotionROI", 0.0, 1.0)
         _check_number(threshold, "threshold", "MotionROI", 0.0, 255.0)
@@ -132,6 +142,10 @@ class MotionROI:
         self.open_size = open_size
         self.close_size = close_size
         self.reset_fraction = reset_fraction
+        self.arm_cut = arm_cut
+        _check_number(max_candidates, "max_candidates", "MotionROI", 1, integer=True)
+        self.max_candidates = max_candidates
+        self._arm = ArmCut() if arm_cut else None
         self._open = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_size, open_size))
         self._close = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_size, close_size))
         self.reset()
@@ -153,7 +167,7 @@ class MotionROI:
             self._bg_u8 = frame.copy()
             self._learn = np.empty((h, w), np.uint8)
             self.foreground = np.zeros((h, w), np.uint8)
-            return RoiResult(None, self.foreground, 0)
+            return RoiResult(None, self.foreground, 0, [])
         diff = _channel_max(cv2.absdiff(frame, self._bg_u8))
         _, raw = cv2.threshold(diff, self.threshold, 255, cv2.THRESH_BINARY)
         moving = cv2.countNonZero(raw)
@@ -161,7 +175,7 @@ class MotionROI:
             self._bg[...] = frame
             self._bg_u8[...] = frame
             self.foreground = np.zeros((h, w), np.uint8)
-            return RoiResult(None, self.foreground, 0)
+            return RoiResult(None, self.foreground, 0, [])
         fg = cv2.morphologyEx(raw, cv2.MORPH_OPEN, self._open)
         fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, self._close)
         self.foreground = fg
@@ -172,21 +186,93 @@ class MotionROI:
         if self.alpha_foreground > 0:
             cv2.accumulateWeighted(frame, self._bg, self.alpha_foreground, mask=cv2.bitwise_and(learn, fg))
         self._bg_u8 = cv2.convertScaleAbs(self._bg)
-        return _largest_blob(fg, self.min_area * h * w)
+        return self._candidates(fg, self.min_area * h * w)
+
+    def _candidates(self, fg, min_area):
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
+        if n <= 1:
+            return RoiResult(None, np.zeros_like(fg), 0, [])
+        areas = stats[1:, cv2.CC_STAT_AREA]
+        order = np.argsort(-areas, kind="stable")[: self.max_candidates] + 1
+        out = []
+        for i in order:
+            if stats[i, cv2.CC_STAT_AREA] < min_area:
+                break
+            blob = cv2.compare(labels, int(i), cv2.CMP_EQ)
+            if self._arm is not None:
+                box, blob = self._arm(blob)
+                out.append(RoiResult(box, blob, int(cv2.countNonZero(blob))))
+            else:
+                out.append(RoiResult(tuple(int(v) for v in stats[i, :4]), blob, int(stats[i, cv2.CC_STAT_AREA])))
+        if not out:
+            return RoiResult(None, np.zeros_like(fg), 0, [])
+        first = out[0]
+        return RoiResult(first.box, first.mask, first.area, out)
 
 
-def _largest_blob(mask, min_area):
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
-    if n <= 1:
-        return RoiResult(None, np.zeros_like(mask), 0)
-    areas = stats[1:, cv2.CC_STAT_AREA]
-    i = int(np.argmax(areas)) + 1
-    area = int(stats[i, cv2.CC_STAT_AREA])
-    if area < min_area:
-        return RoiResult(None, np.zeros_like(mask), 0)
-    x, y, w, h = (int(v) for v in stats[i, :4])
-    blob = cv2.compare(labels, i, cv2.CMP_EQ)
-    return RoiResult((x, y, w, h), blob, area)
+class ArmCut:
+    """Keep the hand end of an arm-shaped blob.
+
+    A hand seldom comes alone: the forearm (bare or in a sleeve) enters from a frame border and
+    moves with it, so the largest moving blob is hand + arm. The arm touches the border; the
+    hand is the far end. The blob is measured along the line from where it touches the border
+    to its farthest pixel; the palm's radius ``r`` is the largest inscribed circle in the far
+    half (distance transform); the hand is the part within ``length * r`` of the far end. A
+    blob that touches no border is kept whole.
+
+    Parameters
+    ----------
+    length : float, default=4.5
+        Hand length (wrist to finger tip) in palm radii.
+    min_border : int, default=3
+        Border pixels the blob must touch to count as entering the frame.
+
+    Examples
+    --------
+    >>> m = np.zeros((60, 80), np.uint8)
+    >>> m[20:60, 36:44] = 255                 # a forearm from the bottom border
+    >>> _ = cv2.circle(m, (40, 16), 8, 255, -1)   # the hand on its end
+    >>> ArmCut()(m)[0]
+    (32, 8, 17, 37)
+    """
+
+    def __init__(self, length=4.5, min_border=3):
+        _check_number(length, "length", "ArmCut", 0.5)
+        _check_number(min_border, "min_border", "ArmCut", 1, integer=True)
+        self.length = length
+        self.min_border = min_border
+
+    def __call__(self, blob: np.ndarray):
+        """``(box, mask)`` of the hand part of the binary ``blob`` (one component, 255)."""
+        h, w = blob.shape
+        ys, xs = np.nonzero(blob)
+        if len(xs) == 0:
+            return None, blob
+        on_border = (xs == 0) | (ys == 0) | (xs == w - 1) | (ys == h - 1)
+        if np.count_nonzero(on_border) < self.min_border:
+            return _box_of(xs, ys), blob
+        ex, ey = xs[on_border].mean(), ys[on_border].mean()
+        dx, dy = xs - ex, ys - ey
+        far = int(np.argmax(dx * dx + dy * dy))
+        norm = float(np.hypot(dx[far], dy[far]))
+        if norm < 1.0:
+            return _box_of(xs, ys), blob
+        proj = (dx * dx[far] + dy * dy[far]) / norm
+        pmax = float(proj.max())
+        dist = cv2.distanceTransform(blob, cv2.DIST_L2, 3)
+        far_half = proj >= pmax / 2
+        r = float(dist[ys[far_half], xs[far_half]].max())
+        keep = proj >= pmax - self.length * r
+        if keep.all():
+            return _box_of(xs, ys), blob
+        hand = np.zeros_like(blob)
+        hand[ys[keep], xs[keep]] = 255
+        return _box_of(xs[keep], ys[keep]), hand
+
+
+def _box_of(xs, ys):
+    x0, y0 = int(xs.min()), int(ys.min())
+    return (x0, y0, int(xs.max()) - x0 + 1, int(ys.max()) - y0 + 1)
 
 
 class ColourEdgeROI:
@@ -198,10 +284,13 @@ class ColourEdgeROI:
         Canny hysteresis thresholds, applied to each colour channel (the union is the binary
         edge image).
     alpha : float, default=0.05
-        Learning rate of the background colour-edge image.
-    threshold : float, default=60
-        Difference between the current and the background colour-edge image above which an
-        edge pixel is new (moving).
+        Learning rate of the edge background.
+    rare : float, default=0.3
+        An edge pixel is new (moving) where the background had an edge less often than this
+        fraction of the time — flickering texture edges are not.
+    threshold : float, default=40
+        ... or where the colour it carries differs from the background's colour at that edge
+        by more than this (a hand's edge over a background edge).
     dilate : int, default=5
         Moving edges are dilated by this kernel before area filtering so that one object's
         broken edges form one component.
@@ -210,21 +299,24 @@ class ColourEdgeROI:
 
     Notes
     -----
-    "Colour edges" are the frame's pixels where a binary edge is set (0 elsewhere), so the
-    edge background remembers both where edges were and what colour they carried: a skin edge
-    that passes over a background edge of another colour still counts as moving.
+    "Colour edges" are the frame's pixels where a binary edge is set. The edge background
+    holds, per pixel, how often an edge was there (a running average of the binary edges) and
+    the colour those edges carried (learnt on edge pixels only).
     """
 
-    def __init__(self, low=40.0, high=110.0, alpha=0.05, threshold=60.0, dilate=5, min_area=0.002):
+    def __init__(self, low=40.0, high=110.0, alpha=0.05, rare=0.3, threshold=40.0, dilate=5,
+                 min_area=0.002):
         _check_number(low, "low", "ColourEdgeROI", 0.0)
         _check_number(high, "high", "ColourEdgeROI", 0.0)
         _check_number(alpha, "alpha", "ColourEdgeROI", 0.0, 1.0)
+        _check_number(rare, "rare", "ColourEdgeROI", 0.0, 1.0)
         _check_number(threshold, "threshold", "ColourEdgeROI", 0.0, 255.0)
         _check_number(dilate, "dilate", "ColourEdgeROI", 1, integer=True)
         _check_number(min_area, "min_area", "ColourEdgeROI", 0.0, 1.0)
         self.low = low
         self.high = high
         self.alpha = alpha
+        self.rare = rare
         self.threshold = threshold
         self.dilate = dilate
         self.min_area = min_area
@@ -233,7 +325,7 @@ class ColourEdgeROI:
 
     def reset(self) -> None:
         """Forget the edge background."""
-        self._bg = None
+        self._freq = None
 
     def edges(self, frame: np.ndarray) -> np.ndarray:
         """Binary edges ``(H, W)`` uint8: union of the per-channel Canny edges."""
@@ -248,15 +340,18 @@ class ColourEdgeROI:
         """Process one working-resolution frame; returns the moving colour-edge pixels."""
         h, w = frame.shape[:2]
         edges = self.edges(frame)
-        colour_edges = cv2.bitwise_and(frame, frame, mask=edges)
-        if self._bg is None or self._bg.shape != colour_edges.shape:
-            self._bg = colour_edges.astype(np.float32)
+        if self._freq is None or self._freq.shape != (h, w) or self._col.shape != frame.shape:
+            self._freq = edges.astype(np.float32)  # 0..255 scale: 255 = always an edge
+            self._col = frame.astype(np.float32)
             self._learn = np.empty((h, w), np.uint8)
             return RoiResult(None, np.zeros((h, w), np.uint8), 0)
-        diff = _channel_max(cv2.absdiff(colour_edges, cv2.convertScaleAbs(self._bg)))
-        _, moving = cv2.threshold(diff, self.threshold, 255, cv2.THRESH_BINARY)
-        moving = cv2.bitwise_and(moving, edges)
-        cv2.accumulateWeighted(colour_edges, self._bg, self.alpha, mask=_freeze_mask((h, w), freeze, self._learn))
+        new = cv2.compare(self._freq, self.rare * 255.0, cv2.CMP_LT)
+        diff = _channel_max(cv2.absdiff(frame, cv2.convertScaleAbs(self._col)))
+        _, recoloured = cv2.threshold(diff, self.threshold, 255, cv2.THRESH_BINARY)
+        moving = cv2.bitwise_and(edges, cv2.bitwise_or(new, recoloured))
+        learn = _freeze_mask((h, w), freeze, self._learn)
+        cv2.accumulateWeighted(edges, self._freq, self.alpha, mask=learn)
+        cv2.accumulateWeighted(frame, self._col, self.alpha, mask=cv2.bitwise_and(learn, edges))
         # Area filtering in the edge domain, on the dilated moving edges ...
         grown = cv2.dilate(moving, self._kernel)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(grown, connectivity=8)

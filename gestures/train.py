@@ -3,11 +3,12 @@
 Windows are cut the way the pipeline cuts them: every clip is run through `HandFinder`
 (background subtraction, tracking), and on each sampled frame
 
-- inside a segment: the window at the annotated box (if the clip has boxes) and the tracker's
-  window when it overlaps the hand (or, without boxes, the tracker's window alone), labelled
-  with the segment's gesture — so the SVMs see both clean and tracker-cut hands;
-- outside every segment (away from its edges, where a pose may already show): the tracker's
-  window, if it tracks anything, labelled "none";
+- inside a segment: the window at the annotated box (if the clip has boxes) and every track's
+  window that overlaps the hand (or, without boxes, the only track's window), labelled with
+  the segment's gesture — so the SVMs see both clean and tracker-cut hands; tracks that do
+  not touch the hand (other movers) are "none";
+- outside every segment (away from its edges, where a pose may already show): every track's
+  window, labelled "none";
 - on clips without segments (no-hand footage): also windows at random boxes, labelled "none".
 
 LBP histograms are computed once; the SVMs' ``C`` and the "none" ``threshold`` are chosen by
@@ -97,6 +98,7 @@ def collect_windows(clips, config: TrainConfig | None = None, progress=None):
         if not segments and config.random_none_per_clip:
             k = min(config.random_none_per_clip, clip.n_frames)
             random_frames = set(rng.choice(clip.n_frames, size=k, replace=False).tolist())
+            random_frames = {f - f % config.frame_step for f in random_frames}
 
         def add(win, label):
             if win is not None:
@@ -109,21 +111,25 @@ def collect_windows(clips, config: TrainConfig | None = None, progress=None):
             if progress is not None:
                 progress.update(1)
             gesture = ann.gesture_at(i) if ann is not None else None
+            if i % config.frame_step:
+                continue
             if gesture is not None:
-                if i % config.frame_step:
-                    continue
                 box = boxes.get(i)
                 if box is not None:
                     add(finder.window(box, restrict=False), gesture)
-                if obs.box is not None and (box is None or box_iou(obs.box, box) >= config.min_overlap):
-                    add(obs.window, gesture)
+                for _, tbox, win in obs.tracks:
+                    iou = 1.0 if box is None and len(obs.tracks) == 1 else box_iou(tbox, box)
+                    if iou >= config.min_overlap:
+                        add(win, gesture)
+                    elif iou == 0.0:
+                        add(win, NONE)  # another mover, away from the hand
             elif not _near_segment_edge(i, segments, margin):
-                if obs.window is not None and i % config.frame_step == 0:
-                    add(obs.window, NONE)
-                if i in random_frames:
-                    side = float(rng.uniform(0.15, 0.5) * min(w, h))
-                    x, y = rng.uniform(0, w - side), rng.uniform(0, h - side)
-                    add(finder.window((x, y, side, side), restrict=False), NONE)
+                for _, _, win in obs.tracks:
+                    add(win, NONE)
+            if i in random_frames:
+                side = float(rng.uniform(0.15, 0.5) * min(w, h))
+                x, y = rng.uniform(0, w - side), rng.uniform(0, h - side)
+                add(finder.window((x, y, side, side), restrict=False), NONE)
     n = len(wins)
     if n == 0:
         return np.zeros((0, 1, 1), np.uint8), np.zeros(0, str), np.zeros(0, int)
