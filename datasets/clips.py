@@ -448,8 +448,12 @@ class ClipSummary:
         return "\n".join(lines)
 
 
-def summarize_clips(folder: str | os.PathLike, decode: bool = True) -> ClipSummary:
+def summarize_clips(folder: str | os.PathLike, decode: bool = True,
+                    progress: bool = False) -> ClipSummary:
     """Validate every clip of ``folder`` (decoding every frame when ``decode``) and summarise.
+
+    Without ``decode`` only each clip's header and first frame are read (fast); with it, a
+    truncated or corrupt video is caught too. ``progress`` shows a tqdm bar over the frames.
 
     Raises
     ------
@@ -460,13 +464,17 @@ def summarize_clips(folder: str | os.PathLike, decode: bool = True) -> ClipSumma
     clips = list_clips(folder)
     problems = []
     if decode:
+        from tqdm import tqdm
+
+        bar = tqdm(total=sum(c.n_frames for c in clips), desc="check-clips", unit="frame",
+                   disable=not progress)
         for clip in clips:
             try:
-                n = 0
-                for n, _, _ in clip.frames():
-                    pass
+                for _ in clip.frames():
+                    bar.update(1)
             except ClipError as exc:
                 problems.append(str(exc))
+        bar.close()
     if problems:
         raise ClipError(None, None, problems[0] if len(problems) == 1 else
                         f"{folder}: {len(problems)} problems", problems=problems)

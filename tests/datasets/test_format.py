@@ -281,3 +281,16 @@ def test_open_video_reads_a_bare_video_with_the_container_fps(tmp_path):
 
 def test_gestures_are_the_papers_five():
     assert GESTURES == ("positive", "negative", "reward", "punishment", "neutral")
+
+
+def test_truncated_video_is_caught_when_its_frames_are_decoded(tmp_path):
+    from handcoach.datasets import summarize_clips
+
+    frames = [np.random.default_rng(i).integers(0, 256, (H, W, 3), dtype=np.uint8)
+              for i in range(6)]
+    write_clip(tmp_path / "a.mkv", frames, _annotation())
+    data = (tmp_path / "a.mkv").read_bytes()
+    (tmp_path / "a.mkv").write_bytes(data[: len(data) * 2 // 3])
+    with pytest.raises(ClipError) as info:
+        summarize_clips(tmp_path)
+    assert str(tmp_path / "a.mkv") in str(info.value)
