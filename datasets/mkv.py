@@ -8,6 +8,7 @@ content and recompute the CRC-32 elements of the masters that hold them.
 from __future__ import annotations
 
 import hashlib
+import os
 import zlib
 from pathlib import Path
 
@@ -59,23 +60,61 @@ def _fix(buf: bytearray, start: int, end: int, uid: bytes) -> None:
 
 
 def make_reproducible(path: str | Path) -> None:
-    """Replace the random UIDs of the .mkv at ``path`` by content-derived ones, in place."""
+    """Replace the random UIDs of the .mkv at ``path`` by content-derived ones, in place.
+
+    Streams through the file (clusters are hashed in chunks, never held in memory), so a
+    long recording costs one read and a few small writes.
+    """
     path = Path(path)
-    buf = bytearray(path.read_bytes())
-    pos = 0
-    segments = []
-    while pos < len(buf):
-        eid, p = _vint(buf, pos, True)
-        size, data = _vint(buf, p, False)
-        stop = min(data + size, len(buf))
-        if eid == _SEGMENT:
-            segments.append((data, stop))
-        pos = stop
-    # Zero the UIDs first so the digest depends on the frames only, then write the digest.
-    for data, stop in segments:
-        _fix(buf, data, stop, b"\0")
-    uid = hashlib.sha256(bytes(buf)).digest()[:16]
-    uid = bytes([uid[0] | 1]) + uid[1:]  # a UID must not be zero
-    for data, stop in segments:
-        _fix(buf, data, stop, uid)
-    path.write_bytes(bytes(buf))
+    digest = hashlib.sha256()
+    masters: list[tuple[int, int, bytearray]] = []  # (offset, data offset in buf, buf)
+    with open(path, "r+b") as f:
+        size = os.fstat(f.fileno()).st_size
+
+        def head(pos):
+            f.seek(pos)
+            buf = f.read(16)
+            eid, p = _vint(buf, 0, True)
+            length, d = _vint(buf, p, False)
+            return eid, d, length
+
+        def hash_range(start, stop):
+            f.seek(start)
+            left = stop - start
+            while left > 0:
+                chunk = f.read(min(left, 1 << 20))
+                if not chunk:
+                    break
+                digest.update(chunk)
+                left -= len(chunk)
+
+        pos = 0
+        while pos < size:
+            eid, d, length = head(pos)
+            stop = min(pos + d + length, size)
+            if eid != _SEGMENT:
+                hash_range(pos, stop)
+                pos = stop
+                continue
+            hash_range(pos, pos + d)
+            child = pos + d
+            while child < stop:
+                cid, cd, clen = head(child)
+                cstop = min(child + cd + clen, stop)
+                if cid in _WALK:  # Info, Tracks, Tags: small; they hold the UIDs
+                    f.seek(child)
+                    masters.append((child, cd, bytearray(f.read(cstop - child))))
+                else:
+                    hash_range(child, cstop)
+                child = cstop
+            pos = stop
+        # zero the UIDs first so the digest depends on the frames only, then write it
+        for _, d, buf in masters:
+            _fix(buf, d, len(buf), b"\0")
+            digest.update(bytes(buf))
+        uid = digest.digest()[:16]
+        uid = bytes([uid[0] | 1]) + uid[1:]  # a UID must not be zero
+        for offset, d, buf in masters:
+            _fix(buf, d, len(buf), uid)
+            f.seek(offset)
+            f.write(bytes(buf))
