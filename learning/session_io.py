@@ -9,7 +9,8 @@ Formats (all text or npz, never pickle)::
                         "created": ISO time}
     events.jsonl       one JSON object per feedback taken by the learner:
                        {"episode": 3, "step": 120, "t": 57.4, "kind": "correction",
-                        "value": 1, "source": "teacher"}     (episode 1-based, step 0-based)
+                        "value": 1, "source": "teacher"}     (episode 1-based, step 0-based;
+                       a step >= the episode's steps is after its end: SessionConfig.after_end_s)
     episodes.csv       header EPISODE_COLUMNS, one row per finished episode
     checkpoints/       ep-NNNN.npz + ep-NNNN.json (learner.save after episode NNNN)
                        ep-NNNN.state.json {"episode", "t_next", "wall_s"} — written last: an
