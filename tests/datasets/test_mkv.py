@@ -21,8 +21,10 @@ def test_rewritten_header_keeps_valid_crcs_and_nonzero_uids(tmp_path):
     checked = 0
     uids = []
     for cid, data, stop in _masters(buf):
+        if cid not in mkv._WALK:
+            continue
         kids = list(mkv._children(buf, data, stop))
-        if cid in mkv._WALK and kids and kids[0][0] == mkv._CRC:
+        if kids and kids[0][0] == mkv._CRC:
             _, _, cd, cs = kids[0]
             assert bytes(buf[cd:cs]) == zlib.crc32(bytes(buf[cs:stop])).to_bytes(4, "little")
             checked += 1
