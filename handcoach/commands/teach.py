@@ -55,6 +55,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="session seed: env starts, learner (default 0)")
     parser.add_argument("--max-steps", type=int, metavar="N", help="step cap per episode (default the env's)")
     parser.add_argument("--fail-angle", type=float, metavar="DEG", help="cart-pole failure angle (default 40)")
+    parser.add_argument("--after-end", type=float, default=0.0, metavar="S",
+                        help="feedback up to S seconds after an episode's last step still counts "
+                             "(a person reacting to the fall; default 0, at most 1)")
     parser.add_argument("--fps", type=float, help="--video: frame rate of a frame folder (default the container's)")
     parser.add_argument("--save-video", type=Path, metavar="F.mkv",
                         help="--camera: record the frames the session saw (FFV1), for an exact replay")
@@ -123,6 +126,7 @@ def _config(args, mode: str, source_params: dict):
         learner_params=_learner_params(args.param), subject=None, seed=args.seed,
         episodes=args.episodes if args.episodes is not None else UNTIL_STOPPED,
         source=mode, source_params=source_params, max_steps=args.max_steps,
+        after_end_s=float(args.after_end),
     )
 
 
@@ -138,13 +142,9 @@ def _watching_env_factory(holder: dict):
 
 
 def _run_frames(args, mode: str) -> int:
-    from tqdm.auto import tqdm
-
-    from handcoach.gestures import GestureRecognizer, load_model
-    from handcoach.gestures.frames import CaptureFrames, FrameRecorder, FramesEnded, VideoFrames
-    from handcoach.gestures.session_source import GestureSource
-    from handcoach.learning.live import LiveClock, run_until_stopped
-    from handcoach.learning.session import Session
+    from handcoach.gestures import load_model
+    from handcoach.gestures.frames import CaptureFrames, FrameRecorder, VideoFrames
+    from handcoach.learning.live import LiveClock
 
     model = load_model(args.gestures)
     recorder = None
@@ -173,28 +173,15 @@ def _run_frames(args, mode: str) -> int:
                   "save_video": None if args.save_video is None else str(args.save_video)}
         total = None
     config = _config(args, mode, params)
-    holder: dict = {}
-
-    def source_factory(cfg, bus, learner):
-        dt = float(holder["env"].unwrapped.dt)
-        holder["source"] = GestureSource(frames, GestureRecognizer(model), bus, dt, progress=holder.get("bar"))
-        return holder["source"]
-
-    session = Session(config, args.out, source_factory=source_factory,
-                      env_factory=_watching_env_factory(holder))
     wall = time.perf_counter()
-    bar = tqdm(total=total, unit="frame", desc=f"{args.learner} {args.env} ({mode})",
-               disable=args.quiet, dynamic_ncols=True)
-    holder["bar"] = bar
     try:
-        out = run_until_stopped(session, stop_on=(FramesEnded,))
+        out, source = run_frames_session(config, frames, model, args.out, total=total,
+                                         progress=not args.quiet, desc=f"{args.learner} {args.env} ({mode})")
     finally:
-        bar.close()
         frames.close()
         if recorder is not None:
             recorder.close()
     wall = time.perf_counter() - wall
-    source = holder.get("source")
     _report(config, out, mode)
     if source is not None:
         holds = ", ".join(f"{g} {n}" for g, n in sorted(source.holds.items())) or "none"
@@ -208,8 +195,40 @@ def _run_frames(args, mode: str) -> int:
               f"--video {recorder.path} --gestures {args.gestures} --out NEW_DIR"
               + ("" if args.max_steps is None else f" --max-steps {args.max_steps}")
               + ("" if args.fail_angle is None else f" --fail-angle {args.fail_angle:g}")
+              + ("" if not args.after_end else f" --after-end {args.after_end:g}")
               + "".join(f" --param {p}" for p in args.param))
     return 0 if out.result.rows else 1
+
+
+def run_frames_session(config, frames, model, out_dir, *, total=None, progress=True, desc="teach"):
+    """Run a session whose feedback is the recogniser's reading of ``frames``, until they end.
+
+    Returns ``(StoppedResult, GestureSource)``.
+    """
+    from tqdm.auto import tqdm
+
+    from handcoach.gestures import GestureRecognizer
+    from handcoach.gestures.frames import FramesEnded
+    from handcoach.gestures.session_source import GestureSource
+    from handcoach.learning.live import run_until_stopped
+    from handcoach.learning.session import Session
+
+    holder: dict = {}
+
+    def source_factory(cfg, bus, learner):
+        dt = float(holder["env"].unwrapped.dt)
+        holder["source"] = GestureSource(frames, GestureRecognizer(model), bus, dt, progress=holder.get("bar"))
+        return holder["source"]
+
+    session = Session(config, out_dir, source_factory=source_factory,
+                      env_factory=_watching_env_factory(holder))
+    bar = tqdm(total=total, unit="frame", desc=desc, disable=not progress, dynamic_ncols=True)
+    holder["bar"] = bar
+    try:
+        out = run_until_stopped(session, stop_on=(FramesEnded,))
+    finally:
+        bar.close()
+    return out, holder.get("source")
 
 
 def _run_keyboard(args) -> int:
