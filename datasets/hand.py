@@ -132,11 +132,14 @@ class HandModel:
         self._renderer = mujoco.Renderer(self.model, size, size)
         m = self.model
         self._qadr = {m.joint(j).name: m.jnt_qposadr[j] for j in range(m.njnt)}
-        groups = {"hand": [], "arm": [], "sleeve": [], "nail": [], "palmskin": [], "skin": []}
+        groups = {"hand": [], "arm": [], "sleeve": [], "watch": [], "nail": [], "palmskin": [],
+                  "skin": []}
         for g in range(m.ngeom):
             name = m.geom(g).name
             grp = int(m.geom_group[g])
-            if grp == 2:
+            if grp == 3:
+                groups["watch"].append(g)
+            elif grp == 2:
                 groups["sleeve"].append(g)
             elif grp == 1:
                 groups["arm"].append(g)
@@ -163,9 +166,14 @@ class HandModel:
 
     def set_appearance(self, skin: tuple[float, float, float], palm: tuple[float, float, float],
                        nail: tuple[float, float, float], sleeve: tuple[float, float, float] | None,
-                       sleeve_start: float = 0.08, thickness: float = 1.0) -> None:
-        """Colours (RGB in 0..1) of skin, palm, nails and sleeve (None: bare forearm), and how
-        stout the fingers and palm are (radii scaled by ``thickness``)."""
+                       sleeve_start: float = 0.08, thickness: float = 1.0,
+                       watch: tuple[float, float, float] | None = None) -> None:
+        """Colours (RGB in 0..1) of skin, palm, nails, sleeve (None: bare forearm) and watch
+        (None: no watch), and how stout the fingers and palm are (radii times
+        ``thickness``)."""
+        self._show_watch = watch is not None
+        if watch is not None:
+            self.model.geom_rgba[self._groups["watch"], :3] = watch
         m = self.model
         hand = self._groups["hand"]
         m.geom_size[hand, 0] = self._rest_size[hand, 0] * thickness
@@ -216,6 +224,7 @@ class HandModel:
         opt.geomgroup[0] = 1
         opt.geomgroup[1] = 1  # the bare forearm (between wrist and sleeve, if any)
         opt.geomgroup[2] = 1 if getattr(self, "_show_sleeve", False) else 0
+        opt.geomgroup[3] = 1 if getattr(self, "_show_watch", False) else 0
         opt.sitegroup[:] = 0  # landmarks are for projection, not to be drawn
         self._renderer.update_scene(d, camera=cam, scene_option=opt)
         glcam = self._renderer.scene.camera[0]

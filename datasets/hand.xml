@@ -2,7 +2,7 @@
      Palm at the origin, fingers along +z, palm facing -y (towards a camera on -y), thumb on +x
      (a right hand). Lengths in metres (adult, about 19 cm wrist to middle fingertip). Joint
      angles come from hand.py's poses; there is no dynamics here, only kinematics for rendering.
-     Geom groups: 0 hand, 1 bare forearm, 2 sleeve (hidden or shown per appearance). -->
+     Geom groups: 0 hand, 1 bare forearm, 2 sleeve, 3 watch (2 and 3 shown per appearance). -->
 <mujoco model="hand">
   <compiler angle="degree"/>
   <visual>
@@ -23,6 +23,7 @@
     <default class="nail"><geom type="ellipsoid" material="nail" rgba="0.92 0.78 0.74 1"/></default>
     <default class="arm"><geom material="skin" group="1" rgba="0.80 0.60 0.48 1"/></default>
     <default class="sleeve"><geom material="cloth" group="2" rgba="0.20 0.25 0.45 1"/></default>
+    <default class="watch"><geom material="nail" group="3" rgba="0.15 0.15 0.17 1"/></default>
   </default>
   <worldbody>
     <light name="key" mode="fixed" directional="true" pos="0 -1 1" dir="0 1 -1" diffuse="0.6 0.6 0.6" specular="0.15 0.15 0.15" castshadow="false"/>
@@ -123,6 +124,8 @@
         <geom name="wrist" class="arm" type="ellipsoid" size="0.029 0.0165 0.026" pos="0 0 -0.006"/>
         <geom name="radius" class="arm" fromto="0.011 0 -0.015 0.015 0.002 -0.42" size="0.0185"/>
         <geom name="ulna" class="arm" fromto="-0.011 0 -0.015 -0.016 0.003 -0.42" size="0.0180"/>
+        <geom name="watch_band" class="watch" type="ellipsoid" pos="0 0.001 -0.030" size="0.0312 0.0205 0.0075"/>
+        <geom name="watch_face" class="watch" type="cylinder" fromto="0 0.017 -0.030 0 0.0245 -0.030" size="0.0125"/>
         <geom name="sleeve" class="sleeve" type="cylinder" fromto="0 0.001 -0.08 0 0.003 -0.46" size="0.037"/>
         <geom name="cuff" class="sleeve" type="cylinder" fromto="0 0.001 -0.08 0 0.001 -0.095" size="0.039"/>
         <site name="elbow" pos="0 0 -0.40"/>

@@ -76,6 +76,7 @@ class Appearance:
     tone_index: float = 0.0
     style: int | None = None  # seeds this person's way of making each pose (`pose_joints`)
     thickness: float = 1.0    # fingers and palm: slender (0.88) .. stout (1.15)
+    watch: tuple[float, float, float] | None = None  # a watch or bracelet on the wrist
 
     @classmethod
     def sample(cls, rng: np.random.Generator, tone: float | None = None) -> "Appearance":
@@ -101,6 +102,12 @@ class Appearance:
 
             sleeve = np.array(colorsys.hsv_to_rgb(rng.uniform(), rng.uniform(0, 0.8),
                                                   rng.uniform(0.08, 0.9)))
+        watch = None
+        if rng.uniform() < 0.3:
+            import colorsys
+
+            watch = tuple(float(v) for v in colorsys.hsv_to_rgb(
+                rng.uniform(), rng.uniform(0, 0.6), rng.uniform(0.05, 0.85)))
         az = np.deg2rad(rng.uniform(-70, 70))
         el = np.deg2rad(rng.uniform(-10, 60))
         key_dir = (np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el))
@@ -115,12 +122,14 @@ class Appearance:
             key_light=tuple(float(v) for v in key_dir), key=float(rng.uniform(0.55, 0.95)),
             fill=float(rng.uniform(0.1, 0.35)), ambient=float(rng.uniform(0.3, 0.5)),
             tint=tuple(float(v) for v in tint), tone_index=float(tone),
-            style=int(rng.integers(1 << 31)), thickness=float(rng.uniform(0.88, 1.15)))
+            style=int(rng.integers(1 << 31)), thickness=float(rng.uniform(0.88, 1.15)),
+            watch=watch)
 
     def describe(self) -> dict:
         """JSON-friendly summary for clip metadata."""
         return {"skin_tone": round(self.tone_index, 2), "left_hand": self.left,
-                "sleeve": self.sleeve is not None, "hand_scale": round(self.hand_scale, 3)}
+                "sleeve": self.sleeve is not None, "watch": self.watch is not None,
+                "hand_scale": round(self.hand_scale, 3)}
 
 
 @dataclass
@@ -240,7 +249,8 @@ class SpriteBank:
         a = self.appearance
         hand, lock = _shared_hand()
         with lock:
-            hand.set_appearance(a.skin, a.palm, a.nail, a.sleeve, a.sleeve_start, a.thickness)
+            hand.set_appearance(a.skin, a.palm, a.nail, a.sleeve, a.sleeve_start, a.thickness,
+                                a.watch)
             hand.set_lights(np.array(a.key_light), a.key, a.fill, a.ambient, a.tint)
             v = hand.render(pose_joints(pose, a.style), view[0], view[1])
         full = (v.hand | v.arm).astype(np.uint8)
