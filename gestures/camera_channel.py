@@ -111,7 +111,7 @@ class CameraStudio:
     Attributes
     ----------
     frames : int
-        Frames shown so far. ``render_s`` and ``recognise_s`` hold the time spent on each.
+        Frames shown so far. ``render_s`` and ``recognise_s`` hold the CPU time spent on each.
     shown : dict
         Gestures shown (holds scheduled), by name.
     """
@@ -202,15 +202,16 @@ class CameraStudio:
             if t > until:
                 return
             self._plan(t)
-            t0 = time.perf_counter()
+            # CPU time of this thread: what the work costs, whatever else the machine runs
+            t0 = time.thread_time()
             frame = self.stream.frame(t)
-            t1 = time.perf_counter()
+            t1 = time.thread_time()
             if self.recorder is not None:
                 self.recorder.write(t, frame)
-            t2 = time.perf_counter()
+            t2 = time.thread_time()
             events = (publisher.process(frame, t) if publisher is not None
                       else self.recognizer.process(frame, t))
-            t3 = time.perf_counter()
+            t3 = time.thread_time()
             for ev in events:
                 self.events[ev.gesture] = self.events.get(ev.gesture, 0) + 1
             self.render_s += t1 - t0
