@@ -31,14 +31,14 @@ class StillnessConfig:
     """Grey-level change between frames above which a pixel counts as moving."""
     foreground_threshold: float = 30.0
     """Colour difference from the resting background above which a pixel is hand (or arm)."""
-    still_fraction: float = 0.3
-    """A frame is still when its motion is below ``low + still_fraction * (peak - low)`` of its
-    prompt's window (``low``: the window's 20th percentile; ``peak``: its maximum), so the
-    threshold adapts to the camera's noise and to how large the hand is in the picture."""
-    break_fraction: float = 0.6
-    """Motion above ``low + break_fraction * (peak - low)`` always ends a hold."""
-    break_frames: int = 3
-    """Motion above the still threshold for this many frames in a row ends a hold."""
+    still_fraction: float = 0.4
+    """A hold's first and last frames have motion below ``low + still_fraction * (peak - low)``
+    (``low``: the prompt window's 20th percentile; ``peak``: the smaller of its two bursts,
+    the hand coming in and going out), so thresholds adapt to the camera's noise and to how
+    large the hand is in the picture."""
+    break_fraction: float = 0.8
+    """Motion above ``low + break_fraction * (peak - low)`` (a burst) ends a hold; less inside
+    a hold (a drift, a tremor, a flicker) does not split it."""
     min_motion: float = 0.01
     """A window whose motion peak is below this fraction of the frame saw no hand come in."""
     lag_s: float = 0.2
@@ -186,25 +186,6 @@ def _rate(times):
     return (len(times) - 1) / (times[-1] - times[0])
 
 
-def _hysteresis(motion, low, high, frames):
-    """Still where motion <= low; a moment above it breaks stillness only when it exceeds
-    ``high`` or lasts ``frames`` frames (a tremor or a flickering light is not a movement)."""
-    above = motion > low
-    still = ~above
-    i, n = 0, len(motion)
-    while i < n:
-        if above[i]:
-            j = i
-            while j < n and above[j]:
-                j += 1
-            if j - i < frames and not np.any(motion[i:j] > high):
-                still[i:j] = True
-            i = j
-        else:
-            i += 1
-    return still
-
-
 def still_runs(still: np.ndarray, lo: int = 0, hi: int | None = None) -> list[tuple[int, int]]:
     """The runs ``(start, end)`` (end exclusive) of True in ``still[lo:hi]``, in frame indices.
 
@@ -253,19 +234,18 @@ def tighten(prompts, meter: StillnessMeter) -> list[HeldSegment]:
     Returns
     -------
     list of HeldSegment
-        One per prompt that was recorded, never overlapping. In each prompt's window the frames
-        whose motion is under the window's adaptive threshold form runs; a run of still
-        *changes* ``d[a..b]`` means frames ``a - 1 .. b`` look alike, so the segment is
-        ``(a - 1, b + 1)``. Of the runs at least ``min_hold_s`` long that show the raised hand
-        (foreground area), within ``early_s`` before the prompt to ``late_s`` after it, the one
-        overlapping the prompt most is the hold. Without one, the prompt's own interval (if it
-        was recorded to its end), flagged ``source="prompt"``; prompts the recording stopped
-        before are left out.
+        One per prompt that was recorded, never overlapping. In each prompt's window, calm
+        stretches (no burst of motion) that come after the hand came in (a burst) are trimmed
+        to where motion falls under the still threshold; motion ``m[a..b-1]`` compares each
+        frame with the one ``lag`` frames before, so frames ``a - lag .. b - 1`` look alike and
+        are the candidate. Of those at least ``min_hold_s`` long, within ``early_s`` before the
+        prompt to ``late_s`` after it, the one overlapping the prompt most is the hold. Without
+        one, the prompt's own interval (if it was recorded to its end), flagged
+        ``source="prompt"``; prompts the recording stopped before are left out.
     """
     c = meter.config
     times = np.asarray(meter.times, float)
     motion = np.asarray(meter.motion, float)
-    area = np.asarray(meter.area, float)
     n = len(times)
     if n == 0:
         return []

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import synth
 
-from handcoach.gestures.holds import StillnessConfig, StillnessMeter, _hysteresis, still_runs, tighten
+from handcoach.gestures.holds import StillnessConfig, StillnessMeter, still_runs, tighten
 from handcoach.gestures.recording import Prompt
 
 
@@ -14,12 +14,6 @@ def test_still_runs_lists_runs_of_true_with_exclusive_ends():
     assert still_runs(still, 1, 6) == [(1, 2), (4, 6)]
 
 
-def test_hysteresis_ignores_short_small_spikes_but_not_big_or_long_motion():
-    m = np.array([0, 0, 2, 0, 0, 9, 0, 2, 2, 2, 0], float)
-    still = _hysteresis(m, low=1, high=5, frames=3)
-    assert still.tolist() == [True, True, True, True, True, False, True, False, False, False, True]
-
-
 def _meter(motion, area, windows, fps=10.0, lag=1, **config):
     n = len(motion)
     return SimpleNamespace(times=[i / fps for i in range(n)], motion=list(motion),
@@ -27,13 +21,14 @@ def _meter(motion, area, windows, fps=10.0, lag=1, **config):
                            config=StillnessConfig(**config))
 
 
-def test_tighten_finds_the_still_run_between_entry_and_exit_bursts():
+def test_tighten_finds_the_calm_run_between_entry_and_exit_bursts():
     # hand rises (motion) at frames 11-13, held still 14..25, leaves at 26-28
     motion = [0.0] * 40
     for i in (11, 12, 13, 26, 27, 28):
         motion[i] = 0.2
     area = [0.0] * 11 + [0.3] * 18 + [0.0] * 11
     prompts = [Prompt("reward", 1.0, 1.5, 2.5, 0)]
+    motion[19] = 0.1  # a drift inside the hold, below the burst threshold, does not split it
     segs = tighten(prompts, _meter(motion, area, [(0, 10, 36)], min_hold_s=0.3))
     assert [(s.start, s.end, s.gesture, s.source) for s in segs] == [(13, 26, "reward", "held")]
 
@@ -54,8 +49,9 @@ def test_tightened_segments_never_overlap_even_when_holds_run_into_each_other():
     prompts = [Prompt("positive", 0.5, 1.0, 2.0, 0), Prompt("negative", 2.0, 2.5, 3.5, 0)]
     meter = _meter(motion, area, [(0, 5, 30), (1, 20, 55)], late_s=1.0)
     segs = tighten(prompts, meter)
-    assert all(a.end <= b.start for a, b in zip(segs, segs[1:]))
-    assert [s.gesture for s in segs] == ["positive", "negative"]
+    # the first hold runs into the second prompt's time; the second gets what is left
+    assert [(s.start, s.end, s.gesture, s.source) for s in segs] == [
+        (9, 30, "positive", "held"), (30, 35, "negative", "prompt")]
 
 
 def test_stillness_meter_sees_a_drawn_hand_held_between_entering_and_leaving():
