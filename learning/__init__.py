@@ -35,6 +35,9 @@ from .feedback import (
     KeyboardChannel,
     Signal,
 )
+from .live import EpisodeWatch, LiveClock, SessionStopped, StoppedResult, check_teachable, run_until_stopped
+from .replay import ReplayReport, ReplaySource, read_events, replay_session
+from .keyboard_ui import KeyboardSource, KeyHold, TerminalKeys, TerminalView
 
 __all__: list[str] = [
     "LEARNERS",
@@ -91,4 +94,18 @@ __all__: list[str] = [
     "SimulatedTeacher",
     "Traits",
     "subject_traits",
+    "EpisodeWatch",
+    "LiveClock",
+    "SessionStopped",
+    "StoppedResult",
+    "check_teachable",
+    "run_until_stopped",
+    "ReplayReport",
+    "ReplaySource",
+    "read_events",
+    "replay_session",
+    "KeyboardSource",
+    "KeyHold",
+    "TerminalKeys",
+    "TerminalView",
 ]

@@ -23,7 +23,7 @@ from .metrics import average_performance, episodes_to_convergence, episodes_to_t
 from .session import Session, SessionResult
 
 __all__ = ["SessionStopped", "LiveClock", "EpisodeWatch", "StoppedResult", "run_until_stopped",
-           "learner_kind", "check_teachable"]
+           "learner_kind", "check_teachable", "make_watched_env"]
 
 
 class SessionStopped(Exception):
@@ -182,3 +182,10 @@ def check_teachable(name: str, how: str = "a teacher") -> str:
             f"or run it with `handcoach simulate --learner {name}`."
         )
     return kind
+
+
+def make_watched_env(config) -> EpisodeWatch:
+    """The session's env (as `Session` makes it) inside an `EpisodeWatch`, for views and bars."""
+    from .session import _make_env
+
+    return EpisodeWatch(_make_env(config))

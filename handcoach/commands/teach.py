@@ -131,11 +131,10 @@ def _config(args, mode: str, source_params: dict):
 
 
 def _watching_env_factory(holder: dict):
-    from handcoach.learning.live import EpisodeWatch
-    from handcoach.learning.session import _make_env
+    from handcoach.learning.live import make_watched_env
 
     def factory(cfg):
-        holder["env"] = EpisodeWatch(_make_env(cfg))
+        holder["env"] = make_watched_env(cfg)
         return holder["env"]
 
     return factory
