@@ -4,19 +4,40 @@ Stages (each usable alone): `MotionROI`, `ColourEdgeROI` (roi), `HandTracker` (t
 `LBPTransformer` (descriptor), `GestureSVMs` (classifier), `HoldDecoder` (decoder).
 `HandFinder` and `GestureRecognizer` (pipeline) compose them; `GestureFeedbackPublisher`
 puts what the recogniser sees on a `handcoach.learning.feedback.FeedbackBus`.
+`record_clip` (recording) and `Annotator` (annotate) make annotated clips of a person's own
+hands: guided recording with holds found where the hand was held still (holds), and a
+key-driven annotation editor.
 """
+from .annotate import Annotator, TrackerBoxes, parse_keys
 from .classifier import GestureSVMs
 from .decoder import GESTURE_TO_FEEDBACK, GestureEvent, HoldDecoder
 from .descriptor import LBPTransformer
 from .evaluate import evaluate, match_segments
+from .holds import HeldSegment, StillnessConfig, StillnessMeter, tighten
 from .model_io import MODEL_FORMAT, MODEL_VERSION, GestureModel, load_model, save_model
 from .pipeline import FrameResult, GestureRecognizer, HandFinder, HandObservation, RecognizerConfig, iter_capture
 from .publisher import GestureFeedbackPublisher
+from .recording import (Prompt, ScheduleConfig, open_camera, phase_at, prompt_schedule,
+                        record_clip)
 from .roi import ColourEdgeROI, MotionROI, RoiResult, box_iou
 from .tracking import HandTracker
 from .train import TrainConfig, collect_windows, train_model
 
 __all__ = [
+    # guided recording and annotation (record-clips, annotate)
+    "ScheduleConfig",
+    "Prompt",
+    "prompt_schedule",
+    "phase_at",
+    "open_camera",
+    "record_clip",
+    "StillnessConfig",
+    "StillnessMeter",
+    "HeldSegment",
+    "tighten",
+    "Annotator",
+    "TrackerBoxes",
+    "parse_keys",
     "MotionROI",
     "ColourEdgeROI",
     "RoiResult",
