@@ -193,15 +193,30 @@ def comparison(rows: Sequence[dict]) -> list[str]:
         others = {k: v for k, v in mine.items() if k != "coach"}
         c = mine["coach"]
         best_ap = max(others, key=lambda k: others[k]["ap_median"])
-        best_ec = min(others, key=lambda k: others[k]["ec_median"])
         big = column != "dribble"
-        ap_ok = c["ap_median"] > others[best_ap]["ap_median"]
-        ec_ok = c["ec_median"] < others[best_ec]["ec_median"]
-        ec_tie = c["ec_median"] == others[best_ec]["ec_median"]
         head = COLUMNS[column][2]
+        ap_ok = c["ap_median"] > others[best_ap]["ap_median"]
         ap_txt = (f"AP {_num(c['ap_median'], big)} vs {_num(others[best_ap]['ap_median'], big)} "
                   f"for {_LABEL[best_ap]}, the next best")
-        ec_txt = f"EC {c['ec_median']:.0f} vs {others[best_ec]['ec_median']:.0f} for {_LABEL[best_ec]}"
+        # EC is how soon a curve settles at its own level: a curve that never rose settles at
+        # once (EC 1) and says nothing about speed. EC is compared only with learners that got
+        # to at least half of COACH's AP.
+        if c["ap_median"] > 0:
+            learners = {k: v for k, v in others.items() if v["ap_median"] >= 0.5 * c["ap_median"]}
+        else:
+            learners = dict(others)
+        low = [k for k in LEARNER_ORDER if k in others and k not in learners]
+        flat_txt = (f"; EC not compared with {', '.join(_LABEL[k] for k in low)}, below half of "
+                    "COACH's AP" if low else "")
+        if not learners:
+            verdict = "ahead on AP" if ap_ok else "**not** ahead on AP"
+            out.append(f"- {head}: COACH {verdict}; no other learner reached half of its AP, so EC "
+                       f"(how soon a curve settles at its own level) compares nothing ({ap_txt}).")
+            continue
+        best_ec = min(learners, key=lambda k: learners[k]["ec_median"])
+        ec_ok = c["ec_median"] < learners[best_ec]["ec_median"]
+        ec_tie = c["ec_median"] == learners[best_ec]["ec_median"]
+        ec_txt = f"EC {c['ec_median']:.0f} vs {learners[best_ec]['ec_median']:.0f} for {_LABEL[best_ec]}{flat_txt}"
         if ap_ok and ec_ok:
             out.append(f"- {head}: COACH ahead on both, as in the paper ({ap_txt}; {ec_txt}).")
         elif ap_ok and ec_tie:
