@@ -139,20 +139,24 @@ class Scene:
         The subject's skin, for their face and neck (the hand's owner sits in the picture).
     person : bool
         Draw the person (face, neck, shoulders) in the background.
+    colour_gain : (3,) floats
+        B, G, R gains on everything drawn (the camera's white balance).
     """
 
     def __init__(self, size: tuple[int, int], rng: np.random.Generator,
-                 skin_bgr: np.ndarray | None = None, person: bool = True):
+                 skin_bgr: np.ndarray | None = None, person: bool = True,
+                 colour_gain=(1.0, 1.0, 1.0)):
         cv2 = _cv2()
         self.size = (int(size[0]), int(size[1]))
         w, h = self.size
         self.kind = str(rng.choice(["office", "living-room", "lab", "plain-wall", "outdoor",
                                     "photo", "photo"]))
+        gain = np.asarray(colour_gain, np.float32)
         img = self._room(rng, w, h)
         # surfaces are never flat in a photo: fine grain and mid-scale mottling everywhere
         img *= 1 + 0.04 * _smooth_noise(rng, h, w, (h // 3, w // 3))
         img += rng.normal(0, 2.5, (h, w, 1))
-        self.static = np.clip(img, 0, 255).astype(np.uint8)
+        self.static = np.clip(img * gain, 0, 255).astype(np.uint8)
         # the camera focuses on the person and hand; the room behind is a little soft
         sigma = rng.uniform(0.5, 1.8)
         self.static = cv2.GaussianBlur(self.static, (0, 0), sigma)
@@ -160,7 +164,10 @@ class Scene:
         if person:
             tone = skin_bgr if skin_bgr is not None else SKIN_TONES[rng.integers(10)][::-1] * 255
             self.person = self._person(rng, w, h, np.asarray(tone, float))
+            self.person["rgb"] = np.clip(self.person["rgb"] * gain, 0, 255)
         self.movers = [self._mover(rng, w, h) for _ in range(rng.integers(1, 4))]
+        for m in self.movers:
+            m.colour = np.clip(m.colour * gain, 0, 255)
         self._cache: dict[tuple[int, int], np.ndarray] = {}
 
     # --- the static room -------------------------------------------------------------------

@@ -29,10 +29,16 @@ class Webcam:
     Parameters
     ----------
     rng : np.random.Generator
-        Draws this camera's settings (a fifth of them low-light, 40 % JPEG-compressed, ...).
+        Draws this camera's settings (a fifth of them low-light, 30 % JPEG-compressed, ...).
     size : (width, height)
     enabled : bool
         False: `apply` returns frames unchanged (a perfect camera).
+
+    Attributes
+    ----------
+    wb : (3,) array
+        White-balance gains (B, G, R), constant per camera: the caller multiplies what it
+        draws by them once (`apply` does not), which keeps per-frame work to one table.
     """
 
     def __init__(self, rng: np.random.Generator, size: tuple[int, int], enabled: bool):
@@ -52,7 +58,7 @@ class Webcam:
             else (0.0, 10.0, 0.5, 0.0)
         sigma = rng.uniform(1.0, 4.5) * (1.8 if low_light else 1.0)
         self.blur = rng.uniform(0.4, 1.0) if rng.uniform() < 0.4 else 0.0
-        self.jpeg = int(rng.uniform(55, 92)) if rng.uniform() < 0.4 else 0
+        self.jpeg = int(rng.uniform(55, 92)) if rng.uniform() < 0.3 else 0
         k = 6
         noise = rng.normal(0, sigma, (k, h, w, 3)) * np.array([1.2, 1.0, 1.1])
         # sensor noise is partly per channel, partly shared (luminance)
@@ -60,7 +66,7 @@ class Webcam:
         noise = np.round(noise).clip(-127, 127)
         self.noise_pos = np.clip(noise, 0, None).astype(np.uint8)
         self.noise_neg = np.clip(-noise, 0, None).astype(np.uint8)
-        self._levels = np.arange(256, dtype=np.float64) / 255.0
+        self._curve = (np.arange(256, dtype=np.float64) / 255.0) ** self.gamma
         self.seed = int(rng.integers(1 << 16))
 
     def light(self, t: float) -> float:
@@ -81,11 +87,10 @@ class Webcam:
         if not self.enabled:
             return img
         cv2 = _cv2()
-        gains = self.wb * self.light(t)
-        curve = self._levels ** self.gamma
-        lut = ((curve[:, None] * gains[None, :] - 0.5) * self.contrast + 0.5) * 255.0
-        lut = np.clip(lut, 0, 255).astype(np.uint8).reshape(1, 256, 3)
-        img = cv2.LUT(img, lut)
+        # white balance (`wb`) is baked into what is drawn (GestureStream); the tone curve of
+        # exposure, light level, gamma and contrast is one table for all three channels
+        lut = ((self._curve * self.light(t) - 0.5) * self.contrast + 0.5) * 255.0
+        img = cv2.LUT(img, np.clip(lut, 0, 255).astype(np.uint8))
         k = (index * 5 + self.seed) % len(self.noise_pos)
         img = cv2.subtract(cv2.add(img, self.noise_pos[k]), self.noise_neg[k])
         if self.jpeg:

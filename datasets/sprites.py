@@ -197,17 +197,21 @@ class SpriteBank:
     appearance : Appearance
     rng_seed : int
         Seeds the skin texture, so the same subject looks the same in every run.
+    colour_gain : (3,) floats
+        B, G, R gains applied to every sprite (the camera's white balance).
     max_sprites : int
         Sprites kept (least recently used dropped first, re-rendered identically when needed
         again), which bounds memory in long sessions.
     """
 
-    def __init__(self, appearance: Appearance, rng_seed: int = 0, max_sprites: int = 400):
+    def __init__(self, appearance: Appearance, rng_seed: int = 0, max_sprites: int = 400,
+                 colour_gain=(1.0, 1.0, 1.0)):
         self.appearance = appearance
         self._seed = rng_seed
         self._cache: dict = {}
         self._sprites: OrderedDict = OrderedDict()
         self.max_sprites = max_sprites
+        self.colour_gain = np.asarray(colour_gain, np.float32)
 
     def geometry(self, pose, view: tuple[float, float]) -> tuple[float, np.ndarray]:
         """(key-axis angle, palm-to-elbow vector) of a view in sprite pixels, without rendering."""
@@ -273,6 +277,7 @@ class SpriteBank:
         blotch = cv2.resize(small, (w, h), interpolation=cv2.INTER_CUBIC)
         fine = rng.standard_normal((h, w, 1)).astype(np.float32)
         bgr *= 1 + 0.035 * blotch + 0.02 * fine
+        bgr *= self.colour_gain
         bgr[..., 2] *= 1 + 0.03 * np.clip(blotch[..., 0], 0, None)
         np.clip(bgr, 0, 255, out=bgr)
         # soft edges: the binary segmentation would alias where the colour render does not
@@ -306,7 +311,7 @@ class SpriteBank:
                       float(np.hypot(*arm)), exit_, pose)
 
 
-def _arm_exit(bgr, alpha, touches, arm_dir, k=6):
+def _arm_exit(bgr, alpha, touches, arm_dir, k=4):
     """End points and colour profile of the arm where it leaves the crop, or None."""
     h, w = alpha.shape
     pts = []

@@ -86,12 +86,14 @@ def _strips(img, pa, pb, d, length, colours) -> None:
     """Fill from segment pa-pb along d for ``length`` px, shaded across by ``colours``."""
     cv2 = _cv2()
     k = len(colours)
-    for i in range(k - 1):
-        q0 = pa + (pb - pa) * (i / (k - 1))
-        q1 = pa + (pb - pa) * ((i + 1) / (k - 1))
-        quad = np.array([q0, q1, q1 + length * d, q0 + length * d])
-        cv2.fillConvexPoly(img, np.round(quad * 16).astype(np.int32),
-                           (0.5 * (colours[i] + colours[i + 1])).tolist(), cv2.LINE_AA, shift=4)
+    u = np.linspace(0.0, 1.0, k)[:, None]
+    edge = pa[None, :] + (pb - pa)[None, :] * u          # k points across the arm
+    far = edge + length * d[None, :]
+    quads = np.round(np.stack([edge[:-1], edge[1:], far[1:], far[:-1]], 1) * 16).astype(
+        np.int32)
+    shades = 0.5 * (colours[:-1] + colours[1:])
+    for quad, shade in zip(quads, shades):
+        cv2.fillConvexPoly(img, quad, shade.tolist(), cv2.LINE_AA, shift=4)
 
 
 class GestureStream:
@@ -145,17 +147,22 @@ class GestureStream:
         self.appearance = appearance if appearance is not None else Appearance.sample(
             np.random.default_rng(r_app))
         rgb = np.array(self.appearance.skin) * 255
+        self.camera = Webcam(np.random.default_rng(r_cam), self.size, effects)
+        # the white balance never changes within a stream: bake it into the room and the
+        # sprites once, so each frame needs only one single-channel tone curve
+        wb = self.camera.wb if effects else np.ones(3)
         if scene:
-            self.scene = Scene(self.size, np.random.default_rng(r_scene), skin_bgr=rgb[::-1])
+            self.scene = Scene(self.size, np.random.default_rng(r_scene), skin_bgr=rgb[::-1],
+                               colour_gain=wb)
         else:
             self.scene = None
-            self._plain = np.full((self.size[1], self.size[0], 3), 128, np.uint8)
-        self.camera = Webcam(np.random.default_rng(r_cam), self.size, effects)
+            self._plain = np.clip(np.full((self.size[1], self.size[0], 3), 128.0) * wb, 0,
+                                  255).astype(np.uint8)
         rs = np.random.default_rng(r_subject)
         # how far the subject holds the hand from the camera: hand height / frame height
         self._reach = rs.uniform(0.28, 0.6)
         self._side = rs.uniform(-0.6, 0.6)   # where they tend to hold it, left..right
-        self.sprites = SpriteBank(self.appearance, rng_seed=self.seed)
+        self.sprites = SpriteBank(self.appearance, rng_seed=self.seed, colour_gain=wb)
         self._holds: list[Hold] = []
         self._starts: list[float] = []
         self._n_shown = 0
