@@ -50,8 +50,13 @@ def test_cli_rollout_writes_a_video_of_every_step(tmp_path, suffix):
     assert frames == 7                                 # the reset frame and six steps
 
 
-def test_demo_rolls_out_both_reference_controllers(capsys):
-    assert main(["demo"]) == 0
+def test_demo_first_stage_rolls_out_both_reference_controllers(capsys):
+    # The whole demo (render, train, teach) is tested with the teaching sessions; its first
+    # stage is the reference rollouts, which belong here.
+    from handcoach.commands.demo import demo_reference_controllers
+
+    results = demo_reference_controllers(seed=0)
+    assert [r.steps for r in results][0] == 5000
     out = capsys.readouterr().out
     assert "cart-pole, LQR: 5000 steps, return 5000.0" in out
     assert "ball dribbling" in out and "mean reward per step" in out
