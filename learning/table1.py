@@ -325,7 +325,8 @@ def _curves(ax, records: Sequence[SessionRecord], column: str, ylabel: str) -> N
     ax.legend(fontsize=8, loc="best")
 
 
-def _figure(path: Path, panels: list[tuple[str, str, str]], records, suptitle: str) -> Path:
+def _figure(path: Path, panels: list[tuple[str, str, str]], records, suptitle: str,
+            log: bool = False) -> Path:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -335,6 +336,8 @@ def _figure(path: Path, panels: list[tuple[str, str, str]], records, suptitle: s
     try:
         for ax, (column, title, ylabel) in zip(axes[0], panels):
             _curves(ax, records, column, ylabel)
+            if log:  # 15 steps and 5,000 on one axis: the learners that stay low stay visible
+                ax.set_yscale("log")
             ax.set_title(title, fontsize=10)
         fig.suptitle(suptitle, fontsize=11)
         fig.tight_layout()
@@ -354,10 +357,11 @@ def plot_fig3(records: Sequence[SessionRecord], path) -> Path:
 
 def plot_fig4(records: Sequence[SessionRecord], path) -> Path:
     """Fig. 4: cart-pole learning curves, keyboard and hand gestures side by side."""
-    panels = [(c, COLUMNS[c][2], "steps balanced") for c in ("cartpole-keyboard", "cartpole-camera")
+    label = "steps balanced (log scale)"
+    panels = [(c, COLUMNS[c][2], label) for c in ("cartpole-keyboard", "cartpole-camera")
               if any(c in r.columns and r.learner != "sarsa" for r in records)]
-    return _figure(Path(path), panels or [("cartpole-keyboard", COLUMNS["cartpole-keyboard"][2], "steps balanced")],
-                   records, "Fig. 4 — mean over sessions, band: 25–75 % of sessions")
+    return _figure(Path(path), panels or [("cartpole-keyboard", COLUMNS["cartpole-keyboard"][2], label)],
+                   records, "Fig. 4 — mean over sessions, band: 25–75 % of sessions", log=True)
 
 
 # ----------------------------------------------------------------------------- the whole thing
