@@ -118,7 +118,8 @@ class RBFFeatures:
         # normalisation removes, = exp(x B + G) with B = (c - m) / s^2, G = (m^2 - c^2) / (2 s^2)
         # and m the grid's middle: one multiply-add per centre instead of subtract, scale,
         # square, negate. Its domain: within 10 sigmas of the grid (the nearest centre's term
-        # stays above exp(-50)) and within sqrt(1200) sigmas of m (no term above exp(600)).
+        # stays above exp(-50)) and within sqrt(600) sigmas of m (no term above exp(300), so no
+        # product of two dimensions overflows).
         self._B = np.zeros((n_dims, k))
         self._G = np.zeros((n_dims, k))
         self._lo_fast, self._hi_fast = [], []
@@ -134,20 +135,26 @@ class RBFFeatures:
                 self._G[d, : c.size] = -((c - mid) ** 2) / (2 * s**2)
             else:
                 self._G[d, : c.size] = (mid**2 - c**2) / (2 * s**2)
-            half = min(0.5 * (c.max() - c.min()) + 10.0 * s.min(), math.sqrt(1200.0) * s.min())
+            half = min(0.5 * (c.max() - c.min()) + 10.0 * s.min(), math.sqrt(600.0) * s.min())
             self._lo_fast.append(float(mid - half))
             self._hi_fast.append(float(mid + half))
-        # Preallocated buffers and views for `_outer_fast` (which is why one RBFFeatures must
-        # not be called from two threads at once; make one per thread).
+        # Preallocated buffers and views for the fast path (which is why one RBFFeatures must
+        # not be called from two threads at once; make one per thread): per-dimension
+        # memberships `_buf` (d, k), and the products of dimension pairs (0,1), (2,3), ... in
+        # `_pairs` (p, k, k), made by one multiply of two strided views.
         self._buf = np.empty((n_dims, k))
-        self._pairs = []
-        for i in range(0, n_dims - 1, 2):
-            out = np.empty((k, k))
-            self._pairs.append((out, self._buf[i, :, None], self._buf[i + 1]))
-        self._pair_flat = [out.reshape(-1) for out, _, _ in self._pairs]
-        if self._pairs:
-            self._col0 = self._pair_flat[0].reshape(-1, 1)
-            self._chain = self._pair_flat[1:] + ([self._buf[-1]] if n_dims % 2 else [])
+        p = n_dims // 2
+        self._n_pairs = p
+        if p:
+            self._pairs = np.empty((p, k, k))
+            self._even = self._buf[0: 2 * p: 2, :, None]
+            self._odd = self._buf[1: 2 * p: 2, None, :]
+            self._pairs_flat = self._pairs.reshape(p, k * k)
+            self._ones_kk = np.ones(k * k)
+            self._col0 = self._pairs[0].reshape(-1, 1)
+            self._chain = [self._pairs[i].reshape(-1) for i in range(1, p)]
+            if n_dims % 2:
+                self._chain.append(self._buf[-1])
 
     # ------------------------------------------------------------------ computing
     def __call__(self, obs) -> np.ndarray:
@@ -186,8 +193,8 @@ class RBFFeatures:
         return m
 
     def _one(self, x: np.ndarray) -> np.ndarray:
-        # Hot path (once per control step, ~8 numpy calls into preallocated buffers): the
-        # exponentials of `_B`, `_G`, the normalisation folded into one scalar. Only
+        # Hot path (once per control step, ~7 numpy calls into preallocated buffers): the
+        # exponentials of `_B`, `_G`, pair products, the normalisation folded into one scalar. Only
         # when the state is far off the grid (a dimension's memberships could underflow), not
         # finite, or the grid is ragged does it take the shifted, clipped path of `memberships`.
         if not self._ragged:
@@ -201,31 +208,30 @@ class RBFFeatures:
                 np.multiply(x[:, None], self._B, out=buf)
                 np.add(buf, self._G, out=buf)
                 np.exp(buf, out=buf)
-                sums = (buf @ self._ones).tolist()
-                scale = 1.0
-                for v in sums:
-                    scale *= v
-                if 1e-250 <= scale <= 1e250:
-                    return self._outer_fast(1.0 / scale)
+                if self._n_pairs == 0:  # one dimension
+                    total = float(buf[0] @ self._ones)
+                    if 1e-250 <= total <= 1e250:
+                        return buf[0] * (1.0 / total)
+                else:
+                    pairs = self._pairs
+                    np.multiply(self._even, self._odd, out=pairs)
+                    total = 1.0
+                    for v in (self._pairs_flat @ self._ones_kk).tolist():
+                        total *= v
+                    if self.n_dims % 2:
+                        total *= float(buf[-1] @ self._ones)
+                    if 1e-250 <= total <= 1e250:
+                        first = pairs[0]
+                        np.multiply(first, 1.0 / total, out=first)
+                        if not self._chain:
+                            return first.reshape(-1).copy()  # d == 2: still the buffer
+                        f = np.multiply(self._col0, self._chain[0]).reshape(-1)
+                        for g in self._chain[1:]:
+                            f = np.multiply(f.reshape(-1, 1), g).reshape(-1)
+                        return f
         if np.isnan(x).any():
             raise ValueError(f"RBFFeatures: the observation contains NaN: {x.tolist()}.")
         return self._outer(self.memberships(x))
-
-    def _outer_fast(self, scale: float) -> np.ndarray:
-        """Outer product of the rows of ``self._buf`` times ``scale``, as a fresh vector."""
-        if self.n_dims == 1:
-            return self._buf[0] * scale
-        for out, a, b in self._pairs:
-            np.multiply(a, b, out=out)
-        first = self._pair_flat[0]
-        np.multiply(first, scale, out=first)
-        rest = self._chain
-        if not rest:
-            return first.copy()  # d == 2: the product is still the preallocated buffer
-        f = np.multiply(self._col0, rest[0]).reshape(-1)
-        for g in rest[1:]:
-            f = np.multiply(f.reshape(-1, 1), g).reshape(-1)
-        return f
 
     def _outer(self, m: np.ndarray) -> np.ndarray:
         f = m[0, : self.shape[0]]
