@@ -124,16 +124,19 @@ def _clip_run(recognizer, clip):
 def _meta_groups(clips):
     """Condition -> value -> clip indices, for meta fields that split the clips."""
     out = {}
-    keys = sorted({k for c in clips for k in ((c.annotation.meta or {}) if c.annotation else {})})
+    metas = [_flatten((c.annotation.meta or {}) if c.annotation else {}) for c in clips]
+    keys = sorted({k for m in metas for k in m})
     n = len(clips)
     for k in keys:
-        vals = [(c.annotation.meta or {}).get(k) if c.annotation else None for c in clips]
+        vals = [m.get(k) for m in metas]
         if any(isinstance(v, (dict, list)) for v in vals):
             continue
         distinct = sorted({repr(v) for v in vals})
         numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals)
         if len(distinct) < 2:
             continue
+        if len(distinct) == n and not all(isinstance(v, float) for v in vals):
+            continue  # an identifier (seed, subject): one clip per value says nothing
         if len(distinct) <= max(2, min(8, n - 1)):
             groups = {}
             for i, v in enumerate(vals):
@@ -147,6 +150,17 @@ def _meta_groups(clips):
                 name = ["low", "mid", "high"][b]
                 groups.setdefault(name, []).append(i)
             out[f"{k} (terciles at {edges[0]:.3g}, {edges[1]:.3g})"] = groups
+    return out
+
+
+def _flatten(meta, prefix=""):
+    """``{"appearance": {"skin_tone": 3}}`` -> ``{"appearance.skin_tone": 3}`` (one level deep)."""
+    out = {}
+    for k, v in meta.items():
+        if isinstance(v, dict) and not prefix:
+            out.update(_flatten(v, f"{k}."))
+        else:
+            out[prefix + str(k)] = v
     return out
 
 

@@ -40,7 +40,7 @@ class RecognizerConfig:
     """Blank the subtracted background inside the window (the descriptor ignores it)."""
     freeze_margin: float = 0.5
     """The background stops learning inside the tracked box grown by this fraction."""
-    max_tracks: int = 3
+    max_tracks: int = 5
     """Hand candidates tracked at once (other movers are tracked too; the SVMs pick the hand)."""
     reuse_tolerance: float = 0.5
     """A window whose mean absolute difference from the last classified one is at most this
@@ -192,7 +192,9 @@ class HandFinder:
             box = tr.box
             if box is not None:
                 full = self._to_frame(box)
-                tracks.append((tr.track_id, full, self.window(full)))
+                win = self.window(full)
+                if win is not None:
+                    tracks.append((tr.track_id, full, win))
         first = tracks[0] if tracks else (None, None, None)
         return HandObservation(self._to_frame(m.box), first[1], first[2], tracks)
 

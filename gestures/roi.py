@@ -112,7 +112,9 @@ class MotionROI:
         switched) the background is re-learnt from the current frame.
     arm_cut : bool, default=True
         Keep only the hand end of a blob that enters from a frame border (`ArmCut`).
-    max_candidates : int, default=3
+    arm_length : float, default=3.75
+        `ArmCut`'s hand length in palm radii.
+    max_candidates : int, default=5
         The largest blobs kept as hand candidates (``RoiResult.candidates``); the tracker
         follows each and the SVMs tell the hand from other movers.
 
@@ -127,7 +129,7 @@ class MotionROI:
     """
 
     def __init__(self, alpha=0.05, alpha_foreground=0.002, threshold=22.0, min_area=0.004,
-                 open_size=3, close_size=5, reset_fraction=0.6, arm_cut=True, max_candidates=3):
+                 open_size=3, close_size=5, reset_fraction=0.6, arm_cut=True, arm_length=3.75, max_candidates=5):
         _check_number(alpha, "alpha", "MotionROI", 0.0, 1.0)
         _check_number(alpha_foreground, "alpha_foreground", "MotionROI", 0.0, 1.0)
         _check_number(threshold, "threshold", "MotionROI", 0.0, 255.0)
@@ -145,7 +147,8 @@ class MotionROI:
         self.arm_cut = arm_cut
         _check_number(max_candidates, "max_candidates", "MotionROI", 1, integer=True)
         self.max_candidates = max_candidates
-        self._arm = ArmCut() if arm_cut else None
+        self.arm_length = arm_length
+        self._arm = ArmCut(length=arm_length) if arm_cut else None
         self._open = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_size, open_size))
         self._close = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_size, close_size))
         self.reset()
