@@ -38,6 +38,12 @@ Why these choices:
 - sigma is fixed (default 0.2 of the half-range): a person's evaluation needs visible
   variation to say anything about the action, and a decaying sigma would freeze the actor
   before the teacher has covered the state space.
+
+Known weaknesses of this form (measured on a one-state toy with a band-shaped teacher): the
+actor only learns while the critic is surprised, so it slows as the critic learns; and once
+the mean action leaves the band the teacher rewards, every action is punished, the critic
+predicts it, delta -> 0 and the actor stays there. The paper reports ACTAMER as the weakest
+learner on cart-pole; these are plausible reasons, not tuning targets.
 """
 from __future__ import annotations
 
@@ -67,7 +73,7 @@ class ACTAMER(RandomLearnerMixin, LearnerBase):
     action_low, action_high : float or (m,) array-like, default -1, 1
     n_action_rbf : int, default 5
         Gaussians per action dimension in the critic's action code g(a).
-    alpha_critic : float, default 0.2
+    alpha_critic : float, default 1.0
         Critic step (TAMER's, see tamer.py).
     alpha_actor : float, default 0.05
         Actor step.
@@ -84,7 +90,7 @@ class ACTAMER(RandomLearnerMixin, LearnerBase):
     listens_to = "evaluation"
 
     def __init__(self, features: RBFFeatures, dt: float, action_low=-1.0, action_high=1.0,
-                 n_action_rbf: int = 5, alpha_critic: float = 0.2, alpha_actor: float = 0.05,
+                 n_action_rbf: int = 5, alpha_critic: float = 1.0, alpha_actor: float = 0.05,
                  sigma: float = 0.2, delay=None, seed: int = 0, explore: bool = True):
         if not isinstance(features, RBFFeatures):
             raise TypeError(f"The 'features' parameter of ACTAMER must be an RBFFeatures. Got {features!r} instead.")

@@ -16,10 +16,13 @@ the same credit assigner as COACH: psi_cred = sum_k c_k psi(s_k, a_k), whose blo
 (Knox & Stone's TAMER update on the credited feature vector; one prediction error for the
 whole credited vector, each level's weights moved by its share of the credit.)
 
-The default step ``alpha = 0.2``: Knox & Stone train their linear model by incremental gradient
-descent, but the step they use depends on their feature scaling and is not portable (unverified
-in REFERENCES.md). With normalised features |psi_cred|^2 <= 1, so any alpha < 2 is stable;
-0.2 moves H a fifth of the way to h for a fully credited one-hot state-action.
+The default step ``alpha = 1.0``. Knox & Stone's own linear TAMER (their TamerAgent's
+"linear" model: 40 Gaussian RBFs per dimension, relative width 0.08, a bias feature, step 0.001)
+uses unnormalised features whose squared norm is of order 10, so its step does not transfer.
+With normalised features |psi_cred|^2 <= 1, and alpha = 1 is the largest step with which no
+credited update overshoots: one fully credited evaluation of a one-hot state-action moves H
+exactly to h, a spread one (typical cart-pole states have |f|^2 ~ 0.02) moves it alpha |psi|^2
+of the way. Smaller steps leave TAMER, which gets one evaluation per key press, hardly moving.
 """
 from __future__ import annotations
 
@@ -50,7 +53,7 @@ class TAMER(RandomLearnerMixin, LearnerBase):
     actions : (n, action_dim) array-like
         The continuous action of each level (``make_learner`` reads them from
         ``handcoach.sims.make_discrete(env)``).
-    alpha : float, default 0.2
+    alpha : float, default 1.0
         Step size of the H model (see the module docstring).
     delay : UniformDelay, GammaDelay or (low, high), default UniformDelay(0.2, 0.8)
         The teacher's delay model.
@@ -61,7 +64,7 @@ class TAMER(RandomLearnerMixin, LearnerBase):
     name = "tamer"
     listens_to = "evaluation"
 
-    def __init__(self, features: RBFFeatures, dt: float, actions, alpha: float = 0.2,
+    def __init__(self, features: RBFFeatures, dt: float, actions, alpha: float = 1.0,
                  delay=None, seed: int = 0):
         if not isinstance(features, RBFFeatures):
             raise TypeError(f"The 'features' parameter of TAMER must be an RBFFeatures. Got {features!r} instead.")

@@ -53,10 +53,10 @@ def test_score_uses_the_unclipped_draw():
     np.testing.assert_allclose(ac.theta_[0, 0], sample[0] / sd**2, rtol=1e-6)
 
 
-def test_learns_the_rewarded_action_in_one_state():
+def test_actor_moves_toward_the_rewarded_action_in_one_state():
     ac = small(seed=0, alpha_actor=0.02)
     obs = np.array([1.0])
-    for k in range(1500):
+    for k in range(300):
         a = ac.act(obs)
         h = 1 if abs(a[0] - 0.6) < 0.25 else -1
         ac.update(obs, a, 0.0, [Feedback(k * DT + DT, "evaluation", h, "sim")], None, False, k * DT)

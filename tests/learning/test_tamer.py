@@ -12,6 +12,7 @@ DT = 0.1
 def one_hot_tamer(**kw):
     rbf = RBFFeatures([[0.0, 1.0]], sigmas=0.01)
     kw.setdefault("delay", UniformDelay(0.0, DT))
+    kw.setdefault("alpha", 0.2)
     return TAMER(rbf, dt=DT, actions=[-1.0, 1.0], **kw)
 
 
@@ -56,7 +57,7 @@ def test_ignores_corrections_and_ties_are_broken_by_the_seed():
 def test_learns_to_prefer_the_rewarded_level_per_state():
     rng = np.random.default_rng(0)
     rbf = RBFFeatures([np.linspace(0, 1, 5)], sigmas=0.25)
-    tm = TAMER(rbf, DT, actions=[-1.0, 0.0, 1.0], delay=UniformDelay(0.0, DT), seed=0)
+    tm = TAMER(rbf, DT, actions=[-1.0, 0.0, 1.0], alpha=0.2, delay=UniformDelay(0.0, DT), seed=0)
     best = lambda s: 0 if s < 0.4 else 2  # the teacher likes -1 on the left, +1 on the right
     for k in range(600):
         s = rng.random(1)
@@ -86,7 +87,7 @@ def test_make_learner_uses_the_envs_discrete_levels_or_explicit_actions():
     env = SimpleNamespace(spec=None, unwrapped=SimpleNamespace(dt=0.2), actions=np.array([[-1.0], [0.0], [1.0]]),
                           observation_space=spaces.Box(0, 3, (1,), np.float64))
     tm = make_learner("tamer", env)
-    assert tm.actions.shape == (3, 1) and tm.features.n_features == 30 and tm.alpha == 0.2
+    assert tm.actions.shape == (3, 1) and tm.features.n_features == 30 and tm.alpha == 1.0
     tm2 = make_learner("tamer", env, actions=[-1.0, 1.0])
     assert tm2.actions.shape == (2, 1)
 
