@@ -56,6 +56,7 @@ class Hold:
     scale: float               # frame pixels per sprite pixel
     wobble: tuple              # drift/tremble/roll parameters
     entry: tuple[float, float]  # unit direction the hand comes from and leaves to
+    out: float = 0.0            # how far along `entry` the whole hand is out of view, px
 
 
 @dataclass
@@ -275,8 +276,20 @@ class GestureStream:
         ca, sa = np.cos(np.radians(angle)), np.sin(np.radians(angle))
         ax, ay = sprite.arm_dir
         entry = (ax * ca + ay * sa, -ax * sa + ay * ca)  # the arm's direction after the warp
+        # how far the hand must travel along its arm to be wholly out of the frame (plus the
+        # drift, the 15 degree turn and the relaxed pose being a little larger)
+        ext = self._hand_extent(sprite, angle, scale)
+        slack = drift_amp + 0.15 * max(ext[2] - ext[0], ext[3] - ext[1]) + 4
+        dists = []
+        for c, lo, hi, dv, size in ((cx, ext[0], ext[2], entry[0], w), (cy, ext[1], ext[3],
+                                                                      entry[1], h)):
+            if dv > 1e-3:
+                dists.append((size - (c + lo) + slack) / dv)
+            elif dv < -1e-3:
+                dists.append((c + hi + slack) / -dv)
+        out = min(dists) if dists else float(w + h)
         return Hold(gesture, start, end, view, (float(cx), float(cy)), float(angle),
-                    float(scale), wobble, entry)
+                    float(scale), wobble, entry, float(out))
 
     def _continue_arm(self, img, sprite: Sprite, m: np.ndarray, angle: float,
                       scale: float) -> None:
@@ -369,8 +382,7 @@ class GestureStream:
     def _travel(self, hold: Hold, t_ref: float, u: float, near_pose):
         """The hand a fraction u of the way out of view along its arm, from hold's place."""
         x, y, angle, scale = self._held_pos(hold, t_ref)
-        w, h = self.size
-        out = max(w, h) + 0.6 * self._reach * h  # far enough for the whole hand to be out
+        out = hold.out
         s = _smooth(u)
         pose = near_pose if u < 0.5 else "relaxed"
         return (pose, hold.view, x + hold.entry[0] * out * s, y + hold.entry[1] * out * s,
