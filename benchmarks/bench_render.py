@@ -36,7 +36,7 @@ def main() -> None:
     from handcoach.datasets.hand import POSES, HandModel
 
     fps = 30.0
-    rates = []
+    rates, cpu_rates = [], []
     for seed in range(args.seed, args.seed + args.streams):
         stream = GestureStream(seed=seed, size=(w, h), fps=fps)
         t0, k = 0.6, 0
@@ -49,30 +49,37 @@ def main() -> None:
         for i in range(args.frames):  # first pass renders each sprite once
             stream.frame(i / fps)
         first = time.perf_counter() - t
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         for i in range(args.frames):
             stream.frame(i / fps)
         cached = time.perf_counter() - t
+        cpu = time.process_time() - c
         rates.append(args.frames / cached)
+        cpu_rates.append(args.frames / cpu)
         jpeg = f"JPEG q{stream.camera.jpeg}" if stream.camera.jpeg else "no JPEG"
         print(f"GestureStream {w}x{h} seed {seed} ({jpeg}): {args.frames / cached:.0f} "
-              f"frames/s with cached sprites ({1000 * cached / args.frames:.2f} ms/frame); "
+              f"frames/s with cached sprites ({1000 * cached / args.frames:.2f} ms/frame; "
+              f"{args.frames / cpu:.0f} frames per CPU-second); "
               f"first pass with {len(stream.sprites)} sprite renders: "
               f"{args.frames / first:.0f} frames/s")
     stream_fps = float(np.median(rates))
-    print(f"GestureStream {w}x{h}: median {stream_fps:.0f} frames/s over {len(rates)} "
-          f"subjects (min {min(rates):.0f})")
+    print(f"GestureStream {w}x{h}: median {stream_fps:.0f} frames/s wall-clock over "
+          f"{len(rates)} subjects (min {min(rates):.0f}); median "
+          f"{float(np.median(cpu_rates)):.0f} frames per CPU-second (min "
+          f"{min(cpu_rates):.0f}), the one-core figure on a shared machine")
 
     hand = HandModel(size=max(w, h))
     hand.set_appearance((0.8, 0.6, 0.48), (0.86, 0.66, 0.55), (0.9, 0.75, 0.72), None)
     names = list(POSES)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     for i in range(args.direct_frames):
         hand.render(POSES[names[i % len(names)]], 90 + (i % 7) * 5, (i % 5) * 5)
     direct = time.perf_counter() - t
+    direct_cpu = time.process_time() - c
     print(f"direct MuJoCo render per frame ({max(w, h)}x{max(w, h)}, colour + mask, no "
           f"compositing): {args.direct_frames / direct:.1f} frames/s "
-          f"({1000 * direct / args.direct_frames:.1f} ms/frame); the stream is "
+          f"({1000 * direct / args.direct_frames:.1f} ms/frame; "
+          f"{args.direct_frames / direct_cpu:.1f} per CPU-second); the stream is "
           f"{stream_fps / (args.direct_frames / direct):.0f}x faster")
 
     with tempfile.TemporaryDirectory() as tmp:
