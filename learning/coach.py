@@ -31,6 +31,7 @@ import math
 from typing import Sequence
 
 import numpy as np
+from scipy.linalg.blas import daxpy as _daxpy, ddot as _ddot  # in place, no numpy-call overhead
 
 from .base import LearnerBase, check_action, check_obs, check_positive, env_action_bounds
 from .credit import CreditAssigner, _check_delay
@@ -93,13 +94,9 @@ class COACH(LearnerBase):
         self.delay = _check_delay(delay, "COACH")
         self.action_dim = m
         n = features.n_features
-        # One block [v_0..v_{m-1}, f_cred, w_0..w_{m-1}]: block[:m+1] @ f_cred gives every H and
-        # |f_cred|^2 in one product, and lines 18 and 22 are one in-place addition (the f_cred
-        # row gets + 0).
-        self._block = np.zeros((2 * m + 1, n))
-        self.v_ = self._block[:m]
-        self._f_cred = self._block[m]
-        self.w_ = self._block[m + 1:]
+        self.w_ = np.zeros((m, n))
+        self.v_ = np.zeros((m, n))
+        self._f_cred = np.zeros(n)  # lines 11-14 write here
         self.credit_ = CreditAssigner(self.delay, dt=self.dt)
         self.n_updates_ = 0
         # Features of the last obs seen by act(), reused by update() for the same obs.
@@ -107,8 +104,6 @@ class COACH(LearnerBase):
         self._last_f: np.ndarray | None = None
         self._last_action: np.ndarray | None = None
         self._low_list, self._high_list = low.tolist(), high.tolist()
-        self._steps = np.zeros((2 * m + 1, 1))
-        self._tmp = np.empty((2 * m + 1, n))
         self._all_dims = tuple(range(m))
         self._e_list = [float(v) for v in e_arr]
 
@@ -148,7 +143,8 @@ class COACH(LearnerBase):
 
     def act(self, obs) -> np.ndarray:
         """The action for ``obs``: ``clip(w . f(obs))`` to the action range (eq. 1)."""
-        p = (self.w_ @ self._features(obs)).tolist()
+        f = self._features(obs)
+        p = [_ddot(self.w_[0], f)] if self.action_dim == 1 else (self.w_ @ f).tolist()
         for i, (lo, hi) in enumerate(zip(self._low_list, self._high_list)):
             if p[i] < lo:
                 p[i] = lo
@@ -186,27 +182,24 @@ class COACH(LearnerBase):
     def correct(self, h: int, t_f: float, dim: int | None = None) -> None:
         """Algorithm 1, lines 11-22, for one correction ``h`` given at time ``t_f``."""
         f_cred = self.credit_.credit(t_f, out=self._f_cred)  # lines 11-14
-        steps = self._steps
         if dim is None:
-            dims = self._all_dims  # every row of `steps` but f_cred's (always 0) is set below
+            dims = self._all_dims
         elif 0 <= dim < self.action_dim:
             dims = (dim,)
-            steps.fill(0.0)
         else:
             raise ValueError(f"COACH: a correction for action dimension {dim}, but the action has {self.action_dim}.")
-        m, block, tmp = self.action_dim, self._block, self._tmp
         beta, bias, alpha_max, e = self.beta, self.bias, self.alpha_max, self._e_list
-        *H_all, ff = (block[: m + 1] @ f_cred).tolist()   # H_d = v_d . f_cred, |f_cred|^2
+        v_all, w_all = self.v_, self.w_
+        ff = _ddot(f_cred, f_cred)
         for d in dims:
-            H = H_all[d]                                       # (4) line 16
-            dv = beta * (h - H)                                # (5) line 17: dv * f_cred
+            v, w = v_all[d], w_all[d]
+            H = _ddot(v, f_cred)                               # (4) line 16
+            dv = beta * (h - H)
+            _daxpy(f_cred, v, a=dv)                            # (5) lines 17-18: v += dv f_cred
             # (6) line 19 on the updated v: v_new . f_cred = H + dv |f_cred|^2, no second pass.
             alpha = min(abs(H + dv * ff) + bias, alpha_max)
             error = h * e[d]                                   # (3) line 20
-            steps[d, 0] = dv
-            steps[m + 1 + d, 0] = alpha * error                # (7) line 21: alpha error f_cred
-        np.multiply(steps, f_cred, out=tmp)
-        block += tmp                                           # lines 18 and 22: v and w
+            _daxpy(f_cred, w, a=alpha * error)                 # (7) lines 21-22
         self.n_updates_ += 1
 
     def end_episode(self) -> None:

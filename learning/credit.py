@@ -307,9 +307,9 @@ class CreditAssigner:
             phase = float(t_f) - self._t_last
             hit = self._profiles.get(round(phase * 1e9)) or self._profile(phase)
             a = self._pos
-            return np.matmul(hit[2], self._buf[a + hit[0]: a + hit[1]], out=out)
+            return np.dot(hit[2], self._buf[a + hit[0]: a + hit[1]], out=out)
         rows, c = self._span(t_f)
-        return np.matmul(c, rows, out=out)
+        return np.dot(c, rows, out=out)
 
     def credit_by_tag(self, t_f: float, n_tags: int) -> np.ndarray:
         """Credited features split by tag: row ``a`` is ``sum_{k: tag_k = a} c_k f_k``.

@@ -29,6 +29,7 @@ import math
 from typing import Sequence
 
 import numpy as np
+from scipy.linalg.blas import dger as _dger
 
 __all__ = ["RBFFeatures", "cartpole_features", "dribble_features"]
 
@@ -151,7 +152,6 @@ class RBFFeatures:
             self._odd = self._buf[1: 2 * p: 2, None, :]
             self._pairs_flat = self._pairs.reshape(p, k * k)
             self._ones_kk = np.ones(k * k)
-            self._col0 = self._pairs[0].reshape(-1, 1)
             self._chain = [self._pairs[i].reshape(-1) for i in range(1, p)]
             if n_dims % 2:
                 self._chain.append(self._buf[-1])
@@ -221,12 +221,13 @@ class RBFFeatures:
                     if self.n_dims % 2:
                         total *= float(buf[-1] @ self._ones)
                     if 1e-250 <= total <= 1e250:
-                        first = pairs[0]
-                        np.multiply(first, 1.0 / total, out=first)
-                        if not self._chain:
-                            return first.reshape(-1).copy()  # d == 2: still the buffer
-                        f = np.multiply(self._col0, self._chain[0]).reshape(-1)
-                        for g in self._chain[1:]:
+                        chain = self._chain
+                        if not chain:  # d == 2
+                            return self._pairs_flat[0] * (1.0 / total)
+                        # BLAS rank-1 update: scale * chain0 (x) pair0 in one call, fresh
+                        # Fortran-ordered (k', k*k), whose transpose is the C-ordered product.
+                        f = _dger(1.0 / total, chain[0], self._pairs_flat[0]).T.reshape(-1)
+                        for g in chain[1:]:
                             f = np.multiply(f.reshape(-1, 1), g).reshape(-1)
                         return f
         if np.isnan(x).any():
