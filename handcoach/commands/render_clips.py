@@ -7,10 +7,12 @@ from pathlib import Path
 NAME = "render-clips"
 HELP = "render synthetic gesture clips (an articulated MuJoCo hand over cluttered rooms)"
 DESCRIPTION = """\
-Write N clips to OUT (clip-000.mkv + clip-000.json, ...): a subject (skin tone, hand size,
-left or right hand, sleeve) in a procedural room (clutter, their own face, moving things)
-shows the five gestures, each held 0.5-2 s, moving on to the next or leaving and coming back;
-the camera varies exposure, white balance, flicker, noise, blur and compression. Every clip
+Write N clips to OUT (clip-000.mkv + clip-000.json, ...): a subject (skin tone, hand size and
+build, left or right hand, sleeve, watch, their own way of posing) in a room (procedural
+clutter or a real photograph, their own face, skin-coloured and moving things) shows the five
+gestures, each held 0.5-2 s, turned about every axis, moving on to the next or leaving and
+coming back; the camera varies exposure, white balance, flicker, light changes, noise, blur,
+motion blur and JPEG compression. Every clip
 with a hand shows all five gestures; K clips show the room only. Segments cover exactly the
 held frames, boxes come from the render's hand mask. FFV1 .mkv, lossless; the same seed
 writes the same bytes.
