@@ -12,10 +12,9 @@ build, left or right hand, sleeve, watch, their own way of posing) in a room (pr
 clutter or a real photograph, their own face, skin-coloured and moving things) shows the five
 gestures, each held 0.5-2 s, turned about every axis, moving on to the next or leaving and
 coming back; the camera varies exposure, white balance, flicker, light changes, noise, blur,
-motion blur and JPEG compression. Every clip
-with a hand shows all five gestures; K clips show the room only. Segments cover exactly the
-held frames, boxes come from the render's hand mask. FFV1 .mkv, lossless; the same seed
-writes the same bytes.
+motion blur and JPEG compression. Every clip with a hand shows all five gestures; K clips
+show the room only. Segments cover exactly the held frames, boxes come from the render's hand
+mask. FFV1 .mkv, lossless; the same seed writes the same bytes.
 
 example:
   handcoach render-clips clips --clips 8 --seed 5 --no-hand 2
