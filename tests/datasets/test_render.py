@@ -170,3 +170,17 @@ def test_set_end_extends_or_cuts_a_hold_and_refuses_overlaps():
         s.set_end(a, 1.2)  # the old object was replaced
     with pytest.raises(ValueError, match="must be after the hold's start"):
         s.set_end(a2, 0.5)
+
+
+@pytest.mark.parametrize("gesture,up", [("positive", True), ("negative", False),
+                                        ("reward", True), ("punishment", False),
+                                        ("neutral", True)])
+def test_each_gesture_is_shown_the_right_way_up(gesture, up):
+    # index (positive/negative), thumb (reward/punishment) or middle finger (neutral) points
+    # up or down in the frame, whatever the subject, view or handedness
+    for seed in range(4):
+        s = GestureStream(seed=seed, size=(96, 72), scene=False, effects=False)
+        hold = s.show(gesture, 1.0, 0.5)
+        sprite = s.sprites.get(gesture, hold.view)
+        direction = (sprite.key_angle + hold.angle + 180.0) % 360.0 - 180.0
+        assert abs(direction - (90.0 if up else -90.0)) < 50.0, (seed, direction)
