@@ -27,6 +27,9 @@ __all__ = ["StillnessConfig", "StillnessMeter", "HeldSegment", "tighten", "still
 class StillnessConfig:
     """How holds are found in a prompted recording, and how far they may stray from a prompt."""
 
+    working_width: int = 160
+    """Width at which frames are analysed (smaller frames at their own size; boxes are
+    reported in frame pixels)."""
     pixel_threshold: float = 15.0
     """Grey-level change between frames above which a pixel counts as moving."""
     foreground_threshold: float = 30.0
@@ -48,6 +51,9 @@ class StillnessConfig:
     """The resting background is the median of this many seconds before each prompt."""
     min_hold_s: float = 0.3
     """Shortest still run that counts as a hold."""
+    min_cover: float = 0.5
+    """Shortest still run, as a fraction of the prompted hold (a fragment of a hold split by a
+    glitch is no better than the prompt itself)."""
     early_s: float = 0.5
     """A hold may start this long before its prompt (the person anticipated)."""
     late_s: float = 1.0
@@ -75,8 +81,6 @@ class StillnessMeter:
     ----------
     prompts : sequence of objects with ``ready``, ``start``, ``end`` (seconds), in time order
     config : StillnessConfig, optional
-    working_width : int, default=160
-        Width at which frames are analysed (boxes are reported in frame pixels).
 
     Attributes
     ----------
@@ -88,12 +92,11 @@ class StillnessMeter:
     windows : list of (prompt index, first frame, end frame)
     """
 
-    def __init__(self, prompts, fps: float, config: StillnessConfig | None = None,
-                 working_width: int = 160):
+    def __init__(self, prompts, fps: float, config: StillnessConfig | None = None):
         self.prompts = list(prompts)
         self.fps = float(fps)
         self.config = config if config is not None else StillnessConfig()
-        self.working_width = int(working_width)
+        self.working_width = int(self.config.working_width)
         self.times: list[float] = []
         self.motion: list[float] = []
         self.area: list[float] = []
@@ -250,7 +253,6 @@ def tighten(prompts, meter: StillnessMeter) -> list[HeldSegment]:
     if n == 0:
         return []
     fps = _rate(times)
-    min_len = max(1, int(round(c.min_hold_s * fps)))
     windows = {k: (first, end) for k, first, end in meter.windows}
 
     def frame(t):  # first frame at or after t
@@ -263,6 +265,7 @@ def tighten(prompts, meter: StillnessMeter) -> list[HeldSegment]:
             break
         first, wend = windows[k]
         ps, pe = frame(p.start), frame(p.end)
+        min_len = max(1, int(round(c.min_hold_s * fps)), int(round(c.min_cover * (pe - ps))))
         lo = max(frame(p.start - c.early_s), first + 1, floor + 1)
         hi = min(wend, n)
         best, best_key = None, None

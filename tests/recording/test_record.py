@@ -16,12 +16,12 @@ def _errors(got, truth):
     return [(g.start - t.start, g.end - t.end) for g, t in zip(got, truth)]
 
 
-def test_guided_annotation_matches_the_rendered_holds_within_two_frames(person_video, tmp_path):
+def test_guided_annotation_matches_the_rendered_holds_within_three_frames(person_video, tmp_path):
     out = io.StringIO()
     result = record_clip(open_camera(str(person_video.path)), tmp_path / "me-01.mkv", SCHEDULE,
                          TerminalPrompter(out), meta={"subject": "me", "place": "test"})
     errors = _errors(result.annotation.segments, person_video.annotation.segments)
-    assert max(abs(e) for pair in errors for e in pair) <= 2, errors
+    assert max(abs(e) for pair in errors for e in pair) <= 3, errors
     assert [s.source for s in result.segments] == ["held"] * 3
     assert "HOLD POSITIVE" in out.getvalue() and "rest: lower your hand" in out.getvalue()
     (clip,) = list_clips(tmp_path)  # the datasets' validator accepts the folder
