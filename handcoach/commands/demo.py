@@ -42,10 +42,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("handcoach-demo"), metavar="DIR",
                         help="output folder (default ./handcoach-demo)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of everything (default 0)")
-    parser.add_argument("--episodes", type=int, default=12, metavar="N",
-                        help="cart-pole episodes to teach (default 12)")
-    parser.add_argument("--max-steps", type=int, default=1500, metavar="N",
-                        help="step cap per episode, to keep the demo short (default 1500 = 30 s; "
+    parser.add_argument("--episodes", type=int, default=25, metavar="N",
+                        help="cart-pole episodes to teach (default 25)")
+    parser.add_argument("--max-steps", type=int, default=500, metavar="N",
+                        help="step cap per episode, to keep the demo short (default 500 = 10 s; "
                              "the paper's is 5000)")
     parser.add_argument("--clips", type=int, default=8, metavar="N", help="clips to render (default 8)")
     parser.add_argument("--subject", type=int, default=0, metavar="N", help="the simulated teacher (default 0)")
