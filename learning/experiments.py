@@ -33,6 +33,7 @@ import os
 import shutil
 import time
 import traceback
+import warnings
 from collections import Counter
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -522,7 +523,11 @@ def _execute(calls: list[tuple], workers: int, scheduler):
         # One BLAS thread per worker: the learners' vectors are small and the cores are few.
         parallel = Parallel(n_jobs=workers, backend="loky", return_as="generator_unordered",
                             batch_size=1, pre_dispatch="n_jobs", inner_max_num_threads=1)
-        yield from parallel(delayed(_run_one)(*call) for call in calls)
+        with warnings.catch_warnings():
+            # loky replaces a worker whose memory grew (the camera's sprite caches do); its
+            # sessions are re-dispatched and nothing is lost, so the warning only alarms.
+            warnings.filterwarnings("ignore", message="A worker stopped while some jobs", category=UserWarning)
+            yield from parallel(delayed(_run_one)(*call) for call in calls)
 
 
 def _execute_dask(calls, scheduler):
