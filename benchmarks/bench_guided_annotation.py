@@ -7,8 +7,8 @@ is compared with the rendered truth, frame by frame at segment starts and ends. 
 the prompt schedule itself (what the annotation would be without tightening).
 
 Run:
-    python benchmarks/bench_guided_annotation.py                     # 4 subjects x 2 scenes
-    python benchmarks/bench_guided_annotation.py --seeds 8 --size 320x240 --fps 30
+    python benchmarks/bench_guided_annotation.py                     # 4 subjects x 2 scenes, 160x120
+    python benchmarks/bench_guided_annotation.py --size 320x240       # as in the report
 Writes guided_annotation.png (error histograms) into --out (default: a temporary folder).
 """
 from __future__ import annotations
@@ -20,8 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from handcoach.datasets import Annotation, Segment, write_clip
-from handcoach.datasets.stream import GestureStream
+from handcoach.datasets import Annotation, GestureStream, Segment, write_clip
 from handcoach.gestures.recording import (ScheduleConfig, TerminalPrompter, open_camera,
                                           prompt_schedule, record_clip)
 

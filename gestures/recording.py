@@ -30,7 +30,7 @@ from handcoach.gestures.holds import HeldSegment, StillnessConfig, StillnessMete
 
 __all__ = ["ScheduleConfig", "Prompt", "Phase", "prompt_schedule", "phase_at", "Camera",
            "open_camera", "TerminalPrompter", "WindowPrompter", "window_available",
-           "RecordingResult", "record_clip", "next_clip_path", "parse_gestures"]
+           "RecordingResult", "CameraEnded", "record_clip", "next_clip_path", "parse_gestures"]
 
 
 @dataclass(frozen=True)
@@ -183,8 +183,16 @@ class Camera:
         self.fps = float(fps)
         self._n = 0
         self._t0 = None
+        self._pending = None
+
+    def unread(self, frame, t) -> None:
+        """Give a frame back: the next `read` returns it again."""
+        self._pending = (frame, t)
 
     def read(self):
+        if self._pending is not None:
+            got, self._pending = self._pending, None
+            return got
         ok, frame = self.capture.read()
         if not ok or frame is None:
             return None
@@ -305,6 +313,10 @@ class WindowPrompter:
         cv2.destroyWindow(self.title)
 
 
+class CameraEnded(ClipError):
+    """The camera gave no frame at all (nothing was written)."""
+
+
 @dataclass
 class RecordingResult:
     """What `record_clip` wrote."""
@@ -358,7 +370,7 @@ def record_clip(camera: Camera, path: Path, schedule: ScheduleConfig, prompter,
                                     dir=path.parent)
     os.close(fd)
     tmp = Path(tmp_name)
-    writer, size, stopped = None, None, None
+    writer, size, stopped, t0 = None, None, None, None
     wall0 = time.monotonic()
     try:
         try:
@@ -370,8 +382,11 @@ def record_clip(camera: Camera, path: Path, schedule: ScheduleConfig, prompter,
                                    f"{schedule.duration:.1f} s")
                     break
                 frame, t = got
-                if t >= schedule.duration:
+                t0 = t if t0 is None else t0
+                if t - t0 >= schedule.duration:
+                    camera.unread(frame, t)  # the next clip's first frame
                     break
+                t -= t0  # the schedule's clock starts at this clip's first frame
                 if frame.ndim == 2:
                     frame = cv2.cvtColor(frame, cv2.COLOR_GRAY2BGR)
                 frame = np.ascontiguousarray(frame[:, :, :3])
@@ -401,7 +416,7 @@ def record_clip(camera: Camera, path: Path, schedule: ScheduleConfig, prompter,
                 writer.release()
         n = len(meter)
         if n == 0:
-            raise ClipError(path, None, f"camera {camera.spec} gave no frame; nothing recorded.")
+            raise CameraEnded(path, None, f"camera {camera.spec} gave no frame; nothing recorded.")
         times = np.asarray(meter.times)
         fps = camera.fps if camera.is_file or n < 2 else (n - 1) / max(times[-1] - times[0], 1e-6)
         held = tighten(prompts, meter)

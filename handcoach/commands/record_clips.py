@@ -74,7 +74,7 @@ def _size(text):
 
 
 def run(args) -> int:
-    from handcoach.gestures.recording import (ScheduleConfig, TerminalPrompter, WindowPrompter,
+    from handcoach.gestures.recording import (CameraEnded, ScheduleConfig, TerminalPrompter, WindowPrompter,
                                               next_clip_path, open_camera, parse_gestures,
                                               record_clip, window_available)
 
@@ -97,8 +97,14 @@ def run(args) -> int:
             path = next_clip_path(args.out, subject)
             print(f"clip {k + 1} of {args.clips}: {path}")
             meta = {"subject": subject, "place": args.place}
-            result = record_clip(camera, path, schedule, prompter, meta=meta,
-                                 realtime=args.realtime)
+            try:
+                result = record_clip(camera, path, schedule, prompter, meta=meta,
+                                     realtime=args.realtime)
+            except CameraEnded:
+                if k == 0:
+                    raise
+                print(f"the camera ended after {k} clip(s).")
+                break
             held = sum(s.source == "held" for s in result.segments)
             print(f"wrote {result.path} ({result.n_frames} frames, {len(result.segments)} "
                   f"segments: {held} found held, {len(result.segments) - held} as prompted)")

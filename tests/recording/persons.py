@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from handcoach.datasets import Annotation, Segment, write_clip
+from handcoach.datasets import Annotation, GestureStream, Segment, write_clip
 from handcoach.gestures.recording import ScheduleConfig, prompt_schedule
 
 
@@ -20,8 +20,6 @@ def render_person(path, schedule=SCHEDULE, seed=0, size=SIZE, fps=FPS, scene=Fal
     The person starts each hold 0.1-0.4 s after the prompt and ends it 0.2 s early to 0.3 s
     late (drawn from ``seed``). Returns the clip written with the rendered truth annotation.
     """
-    from handcoach.datasets.stream import GestureStream
-
     stream = GestureStream(seed=seed, size=size, fps=fps, scene=scene)
     rng = np.random.default_rng(seed)
     for p in prompt_schedule(schedule):

@@ -121,3 +121,15 @@ def test_clip_names_never_overwrite_earlier_recordings(tmp_path):
     (tmp_path / "bob-02.json").write_text("{}")
     assert next_clip_path(tmp_path, "bob").name == "bob-03.mkv"
     assert next_clip_path(tmp_path, "a b/c").name == "a_b_c-01.mkv"
+
+
+def test_several_clips_follow_each_other_until_the_camera_ends(person_video, tmp_path, capsys):
+    # one gesture per clip: 4.5 s each; the 11.5 s video gives two whole clips and a shorter one
+    code = main(["record-clips", str(tmp_path), "--camera", str(person_video.path), "--subject",
+                 "eve", "--gestures", "positive", "--repeats", "1", "--lead", "1", "--ready", "1",
+                 "--hold", "1.5", "--rest", "1", "--clips", "5", "--no-window"])
+    assert code == 0
+    clips = list_clips(tmp_path)
+    assert [c.name for c in clips] == ["eve-01", "eve-02", "eve-03"]
+    assert [c.n_frames for c in clips] == [68, 68, 36]
+    assert "the camera stopped at 2.3 s of 4.5 s" in capsys.readouterr().out
