@@ -524,8 +524,8 @@ def _execute(calls: list[tuple], workers: int, scheduler):
         parallel = Parallel(n_jobs=workers, backend="loky", return_as="generator_unordered",
                             batch_size=1, pre_dispatch="n_jobs", inner_max_num_threads=1)
         with warnings.catch_warnings():
-            # loky replaces a worker whose memory grew (the camera's sprite caches do); its
-            # sessions are re-dispatched and nothing is lost, so the warning only alarms.
+            # Between sessions loky replaces a worker whose memory grew (the camera's sprite
+            # caches do) and goes on with a fresh one; nothing is lost, the warning only alarms.
             warnings.filterwarnings("ignore", message="A worker stopped while some jobs", category=UserWarning)
             yield from parallel(delayed(_run_one)(*call) for call in calls)
 
