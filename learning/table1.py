@@ -332,7 +332,8 @@ def _figure(path: Path, panels: list[tuple[str, str, str]], records, suptitle: s
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 4.0), dpi=100, squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 * len(panels), 4.0), dpi=100, squeeze=False,
+                             sharey=True)
     try:
         for ax, (column, title, ylabel) in zip(axes[0], panels):
             _curves(ax, records, column, ylabel)
