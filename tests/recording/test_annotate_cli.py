@@ -102,3 +102,26 @@ def test_annotate_in_a_pseudo_terminal_reads_arrow_keys_and_saves(clip):
         os.close(fd)
     ann = load_annotation(clip.with_suffix(".json"))
     assert [(s.start, s.end, s.gesture) for s in ann.segments] == [(2, 7, "negative")]
+
+
+def test_frame_cache_gives_every_frame_exactly_in_any_order(person_video):
+    from handcoach.gestures.annotate_ui import FrameCache
+
+    frames = person_video.read()
+    cache = FrameCache(person_video, size=20)
+    for i in (0, 5, 4, 100, 90, 171, 3, 171):
+        assert np.array_equal(cache[i], frames[i]), i
+    with pytest.raises(IndexError, match="frame 172 does not exist"):
+        cache[172]
+
+
+def test_the_window_view_draws_the_frame_with_a_timeline_bar(person_video):
+    from handcoach.gestures.annotate import Annotator
+    from handcoach.gestures.annotate_ui import _draw
+
+    a = Annotator(person_video.n_frames, person_video.fps, person_video.frame_size,
+                  person_video.annotation)
+    a.frame = 40
+    a.segments[0].box = (10, 10, 20, 20)
+    view = _draw(a, person_video.read()[40])
+    assert view.shape == (120 + 24, 160, 3) and view.dtype == np.uint8
