@@ -116,6 +116,11 @@ class Design:
     camera_max_steps: int | None = None
     """Step cap per episode of the hand-gesture column (None: as ``max_steps``). Every camera
     step renders and recognises frames, so a small design may cap these episodes shorter."""
+    after_end_s: float = 0.8
+    """How long a subject's reaction to the end of an episode still counts (the fall they have
+    just seen), credited to the episode's last steps: the upper end of the learners' credit
+    window (0.2-0.8 s), within the 1 s reset between episodes. People in the paper saw the pole
+    fall and pressed; without it a policy that fails within a reaction time gets no feedback."""
     seed: int = 0
     """Root of every session's seed."""
     population_seed: int = 0
@@ -128,6 +133,9 @@ class Design:
             value = getattr(self, f.name)
             if f.name == "name":
                 ok, expected = isinstance(value, str) and bool(value), "a non-empty str"
+            elif f.name == "after_end_s":
+                ok = isinstance(value, (int, float)) and not isinstance(value, bool) and 0 <= value <= 1.0
+                expected = "a number of seconds in [0, 1] (the reset between episodes)"
             elif f.name in ("max_steps", "camera_max_steps"):
                 ok = value is None or (isinstance(value, int) and not isinstance(value, bool) and value >= 1)
                 expected = "None or an int >= 1"
@@ -301,7 +309,7 @@ def plan_table1(design: Design | str = "paper", columns: Iterable[str] | None = 
         p = _PROBLEM_KEY[env]
         n_subjects, episodes = per_column[column]
         steps = _DRIBBLE_STEPS_GUESS if env == "dribble" else None
-        column_base = dict(base)
+        column_base = dict(base, after_end_s=float(d.after_end_s))
         if channel == "camera" and d.camera_max_steps is not None:
             column_base["max_steps"] = d.camera_max_steps
         for learner in (x for x in INTERACTIVE if x in learners):

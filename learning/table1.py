@@ -232,6 +232,8 @@ def design_summary(design) -> str:
     """One sentence on what a design runs (for table1.md)."""
     d = design
     steps = "" if d.max_steps is None else f"; episodes capped at {d.max_steps} steps"
+    if d.after_end_s:
+        steps += f"; a subject's reaction up to {d.after_end_s:g} s after an episode ends still counts"
     if d.camera_max_steps is not None and d.camera_max_steps != d.max_steps:
         steps += f"; hand-gesture episodes capped at {d.camera_max_steps:,} steps"
     return (f"Dribbling: {d.dribble_subjects} subjects × {d.trials} trial(s), {d.dribble_episodes} "

@@ -35,6 +35,9 @@ def test_paper_episodes_and_channels_follow_the_paper():
     assert by_key["cartpole-keyboard/tamer/s14-t2"].config.channel == "keyboard"
     assert by_key["cartpole/sarsa/r50"].config.subject is None
     assert by_key["dribble-keyboard/actamer/s09-t2"].config.subject == 9
+    # The subjects' reaction to an episode's end counts; SARSA has no subject.
+    assert by_key["cartpole-keyboard/coach/s00-t1"].config.after_end_s == 0.8
+    assert by_key["cartpole/sarsa/r01"].config.after_end_s == 0.0
 
 
 def test_learners_of_one_subject_trial_share_the_session_seed():
@@ -74,6 +77,7 @@ def test_columns_and_learners_select_a_subset():
     ({"dribble_subjects": -1}, "'dribble_subjects' field of Design must be an int >= 0"),
     ({"max_steps": 0}, "'max_steps' field of Design must be None or an int >= 1"),
     ({"cartpole_episodes": 2.5}, "'cartpole_episodes'"),
+    ({"after_end_s": 1.5}, "'after_end_s' field of Design must be a number of seconds in \\[0, 1\\]"),
 ])
 def test_design_rejects_bad_fields_by_name(kwargs, match):
     with pytest.raises(ValueError, match=match):
