@@ -447,6 +447,17 @@ and that moves every column in known directions:
   cart-pole they get feedback on a small fraction of the steps, and what they learn depends on
   the credit window (uniform 0.2-0.8 s) matching the teacher's delay. People in the paper did
   no better there (AP 150-196), but the exact level depends on the teacher model.
+- **The reaction to a fall counts.** A simulated subject's feedback up to 0.8 s after an
+  episode ends (the fall it has just seen) is credited to the episode's last steps, as a
+  person's press at the fall would be. Without it, a policy that drops the pole within one
+  reaction time (about 15 steps) never hears about it: on cart-pole TAMER then locks into the
+  shortest episodes and some COACH sessions never start learning.
+- **The hand-gesture channel is slower than the keys.** A gesture is held at least 0.5 s and
+  changing gesture takes 0.3 s, so corrections come in fewer, longer holds than arrow-key
+  presses, and the recogniser misses, delays or confuses some; each camera step also renders and
+  recognises frames (about 0.6-0.8 s of CPU per simulated second here), so a small design runs
+  that column with fewer subjects and shorter episodes, and COACH may not get enough episodes
+  to learn through it.
 - **SARSA(λ) meets our envs, not the paper's.** Its numbers depend on our cart-pole (40°
   failure angle, five force levels), our dribbling simulator (a MuJoCo rewrite of ref. [18])
   and the episodes it gets; the paper does not give its features' widths, α, λ or ε.
