@@ -51,7 +51,7 @@ class RecognizerConfig:
     """Keyword parameters of `ColourEdgeROI`."""
     tracker: dict = field(default_factory=dict)
     """Keyword parameters of `HandTracker`."""
-    decoder: dict = field(default_factory=lambda: {"k": 3, "release": 3})
+    decoder: dict = field(default_factory=lambda: {"k": 4, "release": 3})
     """Keyword parameters of `HoldDecoder`."""
 
     def __post_init__(self):

@@ -42,7 +42,7 @@ class TrainConfig:
     """Stage settings of the recogniser being trained (saved into the model)."""
     C_grid: tuple = (0.03, 0.1, 0.3, 1.0)
     """Candidate SVM regularisations."""
-    threshold_grid: tuple = (-0.5, -0.25, 0.0, 0.25)
+    threshold_grid: tuple = (-0.25, 0.0, 0.25, 0.5)
     """Candidate "none" thresholds on the best gesture score."""
     n_splits: int = 4
     """Cross-validation folds (grouped by clip; fewer if there are fewer clips)."""
