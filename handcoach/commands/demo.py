@@ -25,7 +25,8 @@ In about three minutes on two cores, with nothing to download or configure:
   3. train the recogniser (LBP histograms + five SVMs) on them;
   4. teach cart-pole with COACH: a simulated teacher (subject 0, a person not in the clips)
      shows its corrections as hand gestures in front of a simulated webcam; only what the
-     recogniser reads reaches the learner. The frames it showed are saved as teacher.mkv;
+     recogniser reads reaches the learner. The frames it showed are saved as teacher.mkv.
+     For comparison the same teacher then teaches through the keyboard channel (no pixels);
   5. replay: `handcoach teach --video teacher.mkv` gives the same session, event for event.
 
 Everything goes to --out (default ./handcoach-demo): clips/, model, teacher.mkv, session/
@@ -49,6 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "the paper's is 5000)")
     parser.add_argument("--clips", type=int, default=8, metavar="N", help="clips to render (default 8)")
     parser.add_argument("--subject", type=int, default=0, metavar="N", help="the simulated teacher (default 0)")
+    parser.add_argument("--compare-episodes", type=int, default=40, metavar="N",
+                        help="episodes of the keyboard-channel comparison (default 40; 0 skips it)")
     parser.add_argument("--no-replay", action="store_true", help="skip step 5")
     parser.add_argument("--fresh", action="store_true", help="render and train again even if --out has them")
 
@@ -74,6 +77,11 @@ def run(args) -> int:
              f"{args.episodes} episodes of at most {args.max_steps} steps)")
     session_dir, video, config = _teach(args, out, model_path)
 
+    if args.compare_episodes > 0:
+        print(f"\nfor comparison, the same simulated teacher through the keyboard channel (its signal "
+              f"itself, no pixels; {args.compare_episodes} episodes, the paper's 5,000-step cap):")
+        _keyboard(args, out)
+
     replay_ok = None
     if not args.no_replay:
         stage(5, "replaying the session from its teacher video (handcoach teach --video)")
@@ -82,7 +90,8 @@ def run(args) -> int:
     total = time.perf_counter() - start
     print(f"\ndone in {total:.0f} s. Everything is in {out}/:")
     print(f"  clips/ (training clips)  model (the recogniser)  {video.name} (what the teacher showed)")
-    print(f"  {session_dir.name}/ (the session: episodes.csv, events.jsonl, checkpoints/, curve.png)")
+    print(f"  {session_dir.name}/ (the session: episodes.csv, events.jsonl, checkpoints/, curve.png)"
+          f"  session-keyboard/ (the comparison)")
     print("next:")
     print(f"  handcoach replay {session_dir}")
     print(f"  handcoach teach --video {video} --gestures {model_path} --max-steps {args.max_steps} "
@@ -179,6 +188,21 @@ def _teach(args, out: Path, model_path: Path):
     print(f"session folder: {session_dir}   learning curve: {session_dir / 'curve.png'}")
     print(f"teacher video: {video} ({recorder.n} frames, {recorder.n / 30:.1f} s)")
     return session_dir, video, config
+
+
+def _keyboard(args, out: Path) -> None:
+    from handcoach.learning.metrics import first_episode_reaching
+    from handcoach.learning.session import Session, SessionConfig
+
+    folder = _fresh_session_dir(out / "session-keyboard")
+    config = SessionConfig(env="cartpole", learner="coach", subject=args.subject, seed=args.seed,
+                           episodes=args.compare_episodes)
+    result = Session(config, folder).run(progress=True)
+    steps = [int(r["steps"]) for r in result.rows]
+    top = first_episode_reaching(steps, 5000)
+    print(f"steps balanced per episode: {', '.join(map(str, steps))}")
+    print(f"AP {result.ap:,.1f}   first 5,000-step episode: {top if top is not None else 'none'}   "
+          f"session folder: {folder}")
 
 
 def _replay(args, out: Path, model_path: Path, video: Path, session_dir: Path) -> bool:
