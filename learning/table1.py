@@ -455,7 +455,8 @@ and that moves every column in known directions:
 - **The hand-gesture channel is slower than the keys.** A gesture is held at least 0.5 s and
   changing gesture takes 0.3 s, so corrections come in fewer, longer holds than arrow-key
   presses, and the recogniser misses, delays or confuses some; each camera step also renders and
-  recognises frames (about 0.6-0.8 s of CPU per simulated second here), so a small design runs
+  recognises frames (about 0.3 s of CPU per simulated second here, a hundred times a keyboard
+  step's cost), so a small design runs
   that column with fewer subjects and shorter episodes, and COACH may not get enough episodes
   to learn through it.
 - **SARSA(λ) meets our envs, not the paper's.** Its numbers depend on our cart-pole (40°
