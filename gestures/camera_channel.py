@@ -265,6 +265,9 @@ class CameraChannel:
         studio.advance(t + studio.dt, self.publisher)
 
     def close(self) -> None:
-        """End of the episode: the teacher stops meaning anything (the hand goes back to idle)."""
+        """End of the episode: the teacher stops meaning anything (the hand goes back to idle),
+        and a gesture decided on but not yet begun is not begun (the episode it was for is
+        over)."""
         self.studio.intend(self.studio.timing.idle)
+        self.studio._latched = None
         self._closed = True
