@@ -15,6 +15,7 @@ learning  COACH on cart-pole, N episodes, simulated subjects through the camera 
 
     python benchmarks/bench_camera_channel.py --only cost video
     python benchmarks/bench_camera_channel.py --only learning --subjects 0 1 2 --episodes 40
+    python benchmarks/bench_camera_channel.py --only learning --oracle      # timing only
 
 The gesture model: --model PATH, else ./handcoach-demo/model (from `handcoach demo`), else one
 is trained on a small rendered clip set first. The machine is shared: CPU seconds of this
@@ -177,14 +178,34 @@ def bench_video(model_path: Path, work: Path, minutes: float) -> None:
           f"wall {wall:.1f} s on the shared machine")
 
 
-def bench_learning(model_path: Path, work: Path, subjects, episodes: int) -> None:
+class OracleRecognizer:
+    """Reads the gesture the stream is holding, through the same hold decoder: the camera
+    channel's gesture timing without recognition errors (an ablation, not a recogniser)."""
+
+    def __init__(self, studio, k: int = 3, release: int = 3):
+        from handcoach.gestures import HoldDecoder
+
+        self.studio = studio
+        self.decoder = HoldDecoder(k=k, release=release)
+
+    @property
+    def current_hold(self):
+        return self.decoder.current_hold
+
+    def process(self, frame, t):
+        ev = self.decoder.update(t, self.studio.stream.gesture_at(t) or "none", 1.0)
+        return [] if ev is None else [ev]
+
+
+def bench_learning(model_path: Path, work: Path, subjects, episodes: int, oracle: bool = False) -> None:
     import shutil
 
     from handcoach.commands._camera import camera_studio, describe_costs
     from handcoach.learning.metrics import first_episode_reaching
     from handcoach.learning.session import Session, SessionConfig
 
-    print(f"\n== COACH on cart-pole, {episodes} episodes: camera channel vs keyboard channel")
+    what = " (oracle recognition: gesture timing only)" if oracle else ""
+    print(f"\n== COACH on cart-pole, {episodes} episodes: camera channel{what} vs keyboard channel")
     print(f"{'subject':>7} {'channel':>8} {'AP':>8} {'EC':>5} {'first 5000':>10} {'sim s':>7} {'CPU s':>7}")
     for n in subjects:
         for channel in ("keyboard", "camera"):
@@ -193,6 +214,8 @@ def bench_learning(model_path: Path, work: Path, subjects, episodes: int) -> Non
             out = work / f"learn-{channel}-s{n}"
             shutil.rmtree(out, ignore_errors=True)
             studio = camera_studio(cfg, model_path) if channel == "camera" else None
+            if studio is not None and oracle:
+                studio.recognizer = OracleRecognizer(studio)
             c0 = _cpu()
             res = Session(cfg, out, channel_factory=None if studio is None else studio.channel).run(progress=True)
             cpu = _cpu() - c0
@@ -213,6 +236,8 @@ def main() -> None:
     p.add_argument("--minutes", type=float, default=5.0, help="length of the long video")
     p.add_argument("--subjects", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--episodes", type=int, default=40)
+    p.add_argument("--oracle", action="store_true",
+                   help="learning: read the shown gesture instead of recognising it (timing only)")
     args = p.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     import cv2
@@ -224,7 +249,7 @@ def main() -> None:
     if "video" in args.only:
         bench_video(model_path, args.work, args.minutes)
     if "learning" in args.only:
-        bench_learning(model_path, args.work, args.subjects, args.episodes)
+        bench_learning(model_path, args.work, args.subjects, args.episodes, oracle=args.oracle)
 
 
 if __name__ == "__main__":
