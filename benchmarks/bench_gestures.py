@@ -8,8 +8,9 @@ Straightforward: the same stages at full resolution with OpenCV's MOG2 for both 
 LBP on a 64x64 window with a histogram per cell, scikit-learn's validated ``decision_function``.
 
 Run (one core):
-    python benchmarks/bench_gestures.py                 # 320x240 and 640x480, 300 frames each
+    python benchmarks/bench_gestures.py                 # 320x240 and 640x480, 300 rendered frames
     python benchmarks/bench_gestures.py --model model   # with a trained model (else a quick one)
+    python benchmarks/bench_gestures.py --source drawn  # drawn blobs (one mover), no MuJoCo
 """
 from __future__ import annotations
 
@@ -31,8 +32,20 @@ cv2.setNumThreads(1)
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "gestures"))
 
 
-def _frames(size, n, seed=0):
-    """A hand entering, holding each gesture, leaving — drawn (rendering is not timed)."""
+def _frames(size, n, seed=0, source="render"):
+    """Frames to time (their making is not timed): a rendered clip (the room, a person, other
+    movers, camera noise — the hard case: several candidates tracked) or drawn blobs."""
+    if source == "render":
+        import tempfile
+
+        from handcoach.datasets import open_clip, render_clip
+
+        path = Path(tempfile.mkdtemp(prefix="bench-gestures-")) / "clip.mkv"
+        render_clip(path, seed, size=size, fps=30.0)
+        frames = [f for _, _, f in open_clip(path).frames()]
+        while len(frames) < n:
+            frames += frames[: n - len(frames)]
+        return frames[:n]
     import synth
 
     frames = []
@@ -97,8 +110,9 @@ class Straightforward:
             x, y, w, h = stats[i, :4]
             self.kf.update(np.array([[x + w / 2], [y + h / 2], [w], [h]], float))
             cx, cy, w, h = self.kf.x[:4, 0]
-            x0, y0 = int(max(cx - w / 2, 0)), int(max(cy - h / 2, 0))
-            x1, y1 = int(max(cx + w / 2, x0 + 2)), int(max(cy + h / 2, y0 + 2))
+            H, W = frame.shape[:2]
+            x0, y0 = int(min(max(cx - w / 2, 0), W - 2)), int(min(max(cy - h / 2, 0), H - 2))
+            x1, y1 = int(min(max(cx + w / 2, x0 + 2), W)), int(min(max(cy + h / 2, y0 + 2), H))
             grey = cv2.cvtColor(frame[y0:y1, x0:x1], cv2.COLOR_BGR2GRAY)
             mask = (fg[y0:y1, x0:x1] | moving_edges[y0:y1, x0:x1])
             win = cv2.resize(grey, (self.side, self.side))
@@ -119,32 +133,38 @@ class Straightforward:
         return None
 
 
-def bench(size, n, model, repeats=3):
+def bench(frames, model, repeats=3):
+    """Frames per second of ours and of the straightforward stages, from the CPU time this
+    process used (time.process_time: on a shared machine wall time measures the neighbours
+    too) and from wall time; best of ``repeats``."""
     from handcoach.gestures import GestureRecognizer
 
-    frames = _frames(size, n)
-    best_ours = best_base = np.inf
+    n = len(frames)
+    best = {"ours_cpu": np.inf, "ours_wall": np.inf, "base_cpu": np.inf, "base_wall": np.inf}
     for _ in range(repeats):
         rec = GestureRecognizer(model)
-        t0 = time.perf_counter()
+        c0, w0 = time.process_time(), time.perf_counter()
         for i, f in enumerate(frames):
             rec.process(f, i / 30)
-        best_ours = min(best_ours, time.perf_counter() - t0)
+        best["ours_cpu"] = min(best["ours_cpu"], time.process_time() - c0)
+        best["ours_wall"] = min(best["ours_wall"], time.perf_counter() - w0)
         base = Straightforward(model)
-        t0 = time.perf_counter()
+        c0, w0 = time.process_time(), time.perf_counter()
         for f in frames:
             base(f)
-        best_base = min(best_base, time.perf_counter() - t0)
-    return n / best_ours, n / best_base
+        best["base_cpu"] = min(best["base_cpu"], time.process_time() - c0)
+        best["base_wall"] = min(best["base_wall"], time.perf_counter() - w0)
+    return {k: n / v for k, v in best.items()}
 
 
-def profile(size, n, model):
+def profile(frames, model):
     """Per-stage time of our pipeline (ms per frame)."""
     from handcoach.gestures import GestureRecognizer
 
-    frames = _frames(size, n)
+    n = len(frames)
     rec = GestureRecognizer(model)
     f = rec.finder
+    ntracks = 0
     acc = {"resize": 0.0, "motion": 0.0, "edges": 0.0, "track": 0.0, "window": 0.0, "classify": 0.0}
     for i, fr in enumerate(frames):
         t = time.perf_counter()
@@ -153,22 +173,25 @@ def profile(size, n, model):
             f(fr, i / 30)
             continue
         t1 = time.perf_counter()
-        freeze = f._grown(f.tracker.box, f.config.freeze_margin)
+        freeze = [f._grown(tr._state_box(), f.config.freeze_margin) for tr in f.tracks if tr._kf is not None] or None
         m = f.motion(small, freeze)
         t2 = time.perf_counter()
         e = f.edges(small, freeze)
         t3 = time.perf_counter()
-        box = f.tracker.update(m.box, i / 30)
-        f._moving = cv2.bitwise_or(f.motion.foreground, e.mask)
         f._frame = fr
+        f._moving = cv2.bitwise_or(f.motion.foreground, e.mask)
+        f._associate([c.box for c in m.candidates], i / 30)
         t4 = time.perf_counter()
-        win = f.window(f._to_frame(box), restrict=False) if box is not None else None
+        wins = [f.window(f._to_frame(tr.box)) for tr in f.tracks if tr.box is not None]
         t5 = time.perf_counter()
-        if win is not None:
-            rec.classify(win)
+        for win in wins:
+            if win is not None:
+                rec.classify(win)
         t6 = time.perf_counter()
         for k, dt in zip(acc, (t1 - t, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5)):
             acc[k] += dt
+        ntracks += len(wins)
+    print(f"   tracks per frame {ntracks / (n - 1):.2f}")
     return {k: 1000 * v / (n - 1) for k, v in acc.items()}
 
 
@@ -177,18 +200,22 @@ def main(argv=None):
     p.add_argument("--model", type=Path, help="trained model (default: a quick one on drawn clips)")
     p.add_argument("--frames", type=int, default=300)
     p.add_argument("--profile", action="store_true", help="also print per-stage times")
+    p.add_argument("--source", choices=("render", "drawn"), default="render",
+                   help="rendered clip (default; needs MuJoCo) or drawn blobs")
     args = p.parse_args(argv)
     from handcoach.gestures import load_model
 
     model = load_model(args.model) if args.model else _quick_model()
     print(f"one core (cv2 threads {cv2.getNumThreads()}), {args.frames} frames, best of 3")
-    print(f"{'size':>9} {'ours fps':>9} {'straightforward fps':>20} {'speed-up':>9}")
+    print(f"{'size':>9} {'ours fps (cpu/wall)':>20} {'straightforward (cpu/wall)':>27} {'speed-up (cpu)':>15}")
     for size in ((320, 240), (640, 480)):
-        ours, base = bench(size, args.frames, model)
-        print(f"{size[0]:>4}x{size[1]:<4} {ours:9.0f} {base:20.0f} {ours / base:8.1f}x")
+        frames = _frames(size, args.frames, source=args.source)
+        r = bench(frames, model)
+        print(f"{size[0]:>4}x{size[1]:<4} {r['ours_cpu']:10.0f} /{r['ours_wall']:6.0f}    "
+              f"{r['base_cpu']:14.0f} /{r['base_wall']:6.0f}    {r['ours_cpu'] / r['base_cpu']:12.1f}x")
         if args.profile:
-            prof = profile(size, args.frames, model)
-            print("   ms/frame: " + "  ".join(f"{k} {v:.3f}" for k, v in prof.items()))
+            prof = profile(frames, model)
+            print("   ms/frame (wall): " + "  ".join(f"{k} {v:.3f}" for k, v in prof.items()))
 
 
 if __name__ == "__main__":

@@ -40,7 +40,7 @@ class TrainConfig:
 
     recognizer: RecognizerConfig = field(default_factory=RecognizerConfig)
     """Stage settings of the recogniser being trained (saved into the model)."""
-    C_grid: tuple = (0.03, 0.1, 0.3, 1.0)
+    C_grid: tuple = (0.01, 0.03, 0.1)
     """Candidate SVM regularisations."""
     threshold_grid: tuple = (-0.25, 0.0, 0.25, 0.5)
     """Candidate "none" thresholds on the best gesture score."""
@@ -208,6 +208,7 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     classifier = GestureSVMs(C=C, threshold=thr, random_state=config.seed).fit(X, y)
     info = {
         "clips": [str(c.path) for c in clips],
+        "clip_windows": np.bincount(groups, minlength=len(clips)).tolist() if len(groups) else [0] * len(clips),
         "windows": counts,
         "cv": results,
         "C": C,
