@@ -28,7 +28,7 @@ import numpy as np
 from handcoach.gestures.pipeline import GestureRecognizer
 from handcoach.gestures.roi import box_iou
 
-__all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "match_segments", "evaluate", "summarise"]
+__all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "match_segments", "evaluate", "summarise", "by_groups"]
 
 PRE_MARGIN_S = 0.2
 POST_MARGIN_S = 0.3
@@ -200,18 +200,55 @@ def summarise(clips, runs, names=None):
     }
 
 
-def evaluate(model, clips, report_dir, progress: bool = True, log=print) -> dict:
+def _meta_value(clip, path):
+    value = clip.annotation.meta if clip.annotation is not None else {}
+    for key in path:
+        if not isinstance(value, dict) or key not in value:
+            return None
+        value = value[key]
+    return value
+
+
+def by_groups(clips, field: str) -> dict:
+    """Value -> clip indices for one meta field (``"meta.subject"``, ``"subject"`` or a dotted
+    path into nested meta, ``"meta.camera.kind"``); clips without it group under "(none)".
+
+    Raises
+    ------
+    ValueError
+        When no clip has the field (naming the fields that exist).
+    """
+    path = [p for p in (field[5:] if field.startswith("meta.") else field).split(".") if p]
+    if not path:
+        raise ValueError(f"--by {field!r}: name a meta field, e.g. meta.subject.")
+    values = [_meta_value(c, path) for c in clips]
+    if all(v is None for v in values):
+        known = sorted({k for c in clips for k in ((c.annotation.meta or {}) if c.annotation else {})})
+        raise ValueError(f"--by {field}: no clip has this meta field; fields present: "
+                         f"{', '.join('meta.' + k for k in known) or 'none'}.")
+    groups = {}
+    for i, v in enumerate(values):
+        name = "(none)" if v is None else (json.dumps(v, sort_keys=True) if isinstance(v, (dict, list)) else str(v))
+        groups.setdefault(name, []).append(i)
+    return groups
+
+
+def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) -> dict:
     """Run the whole pipeline on every clip and write the report.
 
     Writes ``events.csv`` (clip,frame,t,gesture,score), ``report.json``, ``report.md`` and
     ``confusion.png`` into ``report_dir`` (created). Files are written to a temporary folder
     first and moved in only when all are complete. Returns the report dict.
+
+    ``by``: meta fields (``"meta.subject"``) to break the figures down by, every value (the
+    automatic breakdown keeps fields with a few values only); printed after the headline.
     """
     from tqdm.auto import tqdm
 
     clips = list(clips)
     if not clips:
         raise ValueError("evaluate: no clips given.")
+    by_split = {("meta." + f if not f.startswith("meta.") else f): by_groups(clips, f) for f in by}
     recognizer = GestureRecognizer(model)
     runs = []
     total = sum(c.n_frames for c in clips)
@@ -246,6 +283,10 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print) -> dict
         conditions[key] = {
             val: summarise([clips[i] for i in idx], [runs[i] for i in idx]) for val, idx in groups.items()
         }
+    for key, groups in by_split.items():
+        conditions[key] = {
+            val: summarise([clips[i] for i in idx], [runs[i] for i in idx]) for val, idx in groups.items()
+        }
     report["conditions"] = conditions
     report["per_clip"] = [
         {"clip": c.name, **{k: v for k, v in summarise([c], [r]).items()
@@ -254,6 +295,15 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print) -> dict
     ]
     _write_report(Path(report_dir), clips, runs, report)
     log(headline(report))
+    for key in by_split:
+        for val, r in conditions[key].items():
+            rate = r["mean_detection_rate"]
+            fa = r["false_alarms_per_minute"]
+            lat = r["latency_median_s"]
+            log(f"  {key}={val}: {r['clips']} clips, {r['segments']} segments, mean detection "
+                f"{'-' if rate is None else f'{rate:.0%}'}, false alarms/min "
+                f"{'-' if fa is None else f'{fa:.2f}'}, latency median "
+                f"{'-' if lat is None else f'{lat:.2f} s'}")
     return report
 
 

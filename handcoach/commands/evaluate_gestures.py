@@ -16,6 +16,7 @@ breakdown over the clips' meta fields. Prints the headline figures.
 
 example:
   handcoach evaluate-gestures model test_clips --report report
+  handcoach evaluate-gestures model test_clips --report report --by meta.subject
 """
 
 
@@ -23,6 +24,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", type=Path, metavar="MODEL", help="model file from train-gestures")
     parser.add_argument("clips", type=Path, metavar="CLIPS", help="folder of annotated clips")
     parser.add_argument("--report", type=Path, required=True, metavar="DIR", help="report folder to write")
+    parser.add_argument("--by", action="append", default=[], metavar="meta.FIELD",
+                        help="break the figures down by this meta field, every value (e.g. "
+                             "meta.subject; repeatable)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -32,6 +36,6 @@ def run(args) -> int:
 
     model = load_model(args.model)
     clips = list_clips(args.clips)
-    evaluate(model, clips, args.report, progress=not args.quiet)
+    evaluate(model, clips, args.report, progress=not args.quiet, by=args.by)
     print(f"wrote {args.report}/report.md")
     return 0

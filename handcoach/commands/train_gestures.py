@@ -16,12 +16,15 @@ exactly the path given (arrays + a JSON header; no pickle).
 example:
   handcoach render-clips train --clips 40 --seed 11 --no-hand 4
   handcoach train-gestures train -o model
+  handcoach train-gestures my_clips train -o model      # recorded and synthetic together
   handcoach evaluate-gestures model other_clips --report report
 """
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("clips", type=Path, metavar="CLIPS", help="folder of annotated clips")
+    parser.add_argument("clips", type=Path, nargs="+", metavar="CLIPS",
+                        help="one or more folders of annotated clips (recorded and synthetic "
+                             "together); prints how many windows each contributed")
     parser.add_argument("-o", "--output", type=Path, required=True, metavar="MODEL",
                         help="model file to write (exactly this path)")
     parser.add_argument("--folds", type=int, default=4, metavar="N",
@@ -42,7 +45,9 @@ def run(args) -> int:
 
     if args.output.is_dir():
         raise ValueError(f"{args.output}: is a folder; -o takes the path of the model file to write.")
-    clips = list_clips(args.clips)
+    folders = list(dict.fromkeys(Path(f) for f in args.clips))  # a folder given twice counts once
+    per_folder = [(folder, list_clips(folder)) for folder in folders]
+    clips = [c for _, cs in per_folder for c in cs]
     recognizer = RecognizerConfig()
     if args.k is not None:
         if args.k < 1:
@@ -51,6 +56,12 @@ def run(args) -> int:
     config = TrainConfig(recognizer=recognizer, n_splits=max(2, args.folds), frame_step=args.frame_step,
                          seed=args.seed)
     model = train_model(clips, config, progress=not args.quiet)
+    counts = model.info.get("clip_windows", [])
+    k = 0
+    for folder, cs in per_folder:
+        n = sum(counts[k:k + len(cs)])
+        print(f"{folder}: {len(cs)} clips, {n} training windows")
+        k += len(cs)
     save_model(model, args.output)
     print(f"wrote {args.output}")
     return 0
