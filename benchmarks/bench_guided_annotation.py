@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from handcoach.datasets import Annotation, GestureStream, Segment, write_clip
-from handcoach.gestures.recording import (ScheduleConfig, TerminalPrompter, open_camera,
-                                          prompt_schedule, record_clip)
+from handcoach.gestures.prompters import TerminalPrompter
+from handcoach.gestures.recording import ScheduleConfig, open_camera, prompt_schedule, record_clip
 
 
 def render_person(path, schedule, seed, size, fps, scene):

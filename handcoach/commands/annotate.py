@@ -68,7 +68,7 @@ def run(args) -> int:
     from handcoach.datasets import check_against_clip, load_annotation, open_video, save_annotation
     from handcoach.gestures.annotate import Annotator, TrackerBoxes, parse_keys
     from handcoach.gestures.annotate_ui import FrameCache, run_keys, run_terminal, run_window
-    from handcoach.gestures.recording import window_available
+    from handcoach.gestures.prompters import window_available
 
     keys = parse_keys(args.keys) if args.keys is not None else None
     media, json_path = _media_and_json(args.clip)

@@ -74,9 +74,9 @@ def _size(text):
 
 
 def run(args) -> int:
-    from handcoach.gestures.recording import (CameraEnded, ScheduleConfig, TerminalPrompter, WindowPrompter,
-                                              next_clip_path, open_camera, parse_gestures,
-                                              record_clip, window_available)
+    from handcoach.gestures.prompters import TerminalPrompter, WindowPrompter, window_available
+    from handcoach.gestures.recording import (CameraEnded, ScheduleConfig, next_clip_path,
+                                              open_camera, parse_gestures, record_clip)
 
     if args.clips < 1:
         raise ValueError(f"--clips must be >= 1. Got {args.clips} instead.")

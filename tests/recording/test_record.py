@@ -7,8 +7,8 @@ from persons import SCHEDULE
 
 from handcoach.cli import main
 from handcoach.datasets import ClipError, list_clips, open_clip
-from handcoach.gestures.recording import (Camera, ScheduleConfig, TerminalPrompter, open_camera,
-                                          record_clip)
+from handcoach.gestures.prompters import TerminalPrompter
+from handcoach.gestures.recording import Camera, ScheduleConfig, open_camera, record_clip
 
 
 def _errors(got, truth):
