@@ -1,18 +1,19 @@
-"""Where a hand was held still: per-frame stillness from the ROI and tracker, and prompt tightening.
+"""Where a hand was held still: per-frame motion of a prompted recording, and prompt tightening.
 
 A guided recording knows when the person was *asked* to hold a gesture; people react late,
-drop the hand early, and move while forming the pose. `StillnessMeter` runs the recogniser's
-ROI and Kalman tracker (`MotionROI`, `HandTracker`) over the frames, against a background
-taken while the person rested, and measures, per frame, how fast the tracked box moves (centre and size, in box sizes per second) and how many pixels
-inside it change (fingers moving inside a still box). A frame is *still* when a hand is tracked
-and both stay under their thresholds. `tighten` then turns each prompt into the run of still
-frames that best overlaps it.
+drop the hand early, and move while forming the pose. `StillnessMeter` measures, per frame,
+how much of the picture changed over the last ``lag_s`` seconds (brightness-matched, so a
+camera's exposure steps do not count), and follows the raised hand and arm with the
+recogniser's ROI and Kalman tracker (`MotionROI` against the background seen while the person
+rested, `HandTracker`) for the hand boxes. In each prompt's window the hand coming in and going
+out are two bursts of motion; `tighten` takes the calm stretch between them that best overlaps
+the prompt, with thresholds scaled to that window's own bursts and noise, so they adapt to the
+camera, the room and how large the hand is in the picture.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-
 from collections import deque
+from dataclasses import asdict, dataclass
 
 import cv2
 import numpy as np
@@ -64,6 +65,9 @@ class StillnessConfig:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
                 raise ValueError(f"The '{name}' field of StillnessConfig must be a number >= 0. "
                                  f"Got {value!r} instead.")
+        if not isinstance(self.working_width, int) or self.working_width < 16:
+            raise ValueError(f"The 'working_width' field of StillnessConfig must be an int >= 16. "
+                             f"Got {self.working_width!r} instead.")
 
 
 class StillnessMeter:
