@@ -210,8 +210,11 @@ def comparison(rows: Sequence[dict]) -> list[str]:
                     "COACH's AP" if low else "")
         if not learners:
             verdict = "ahead on AP" if ap_ok else "**not** ahead on AP"
+            others_ec = ", ".join(f"{_LABEL[k]} {others[k]['ec_median']:.0f}"
+                                  for k in LEARNER_ORDER if k in others)
             out.append(f"- {head}: COACH {verdict}; no other learner reached half of its AP, so EC "
-                       f"(how soon a curve settles at its own level) compares nothing ({ap_txt}).")
+                       f"(how soon a curve settles at its own level) compares unlike things ({ap_txt}; "
+                       f"EC: COACH {c['ec_median']:.0f}, {others_ec}, each at its own level).")
             continue
         best_ec = min(learners, key=lambda k: learners[k]["ec_median"])
         ec_ok = c["ec_median"] < learners[best_ec]["ec_median"]

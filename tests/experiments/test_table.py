@@ -57,6 +57,7 @@ def test_comparison_says_where_coach_is_ahead_and_where_not():
     tamer = record("cartpole-keyboard", "tamer", [200] * 6)
     (line,) = comparison(summarise([coach, tamer], PLAN))
     assert line.startswith("- Cart-pole (keyboard): COACH ahead on AP; no other learner reached half")
+    assert line.endswith("EC: COACH 2, TAMER 1, each at its own level).")
     slow = record("cartpole-keyboard", "coach", [10, 10, 10, 10, 10, 150, 150, 150, 150, 150])
     fast = record("cartpole-keyboard", "tamer", [200] * 10)
     (line,) = comparison(summarise([slow, fast], PLAN))
