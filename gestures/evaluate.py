@@ -137,12 +137,12 @@ def _meta_groups(clips):
             continue
         if len(distinct) == n and not all(isinstance(v, float) for v in vals):
             continue  # an identifier (seed, subject): one clip per value says nothing
-        if len(distinct) <= max(2, min(8, n - 1)):
+        if len(distinct) <= (4 if numeric else max(2, min(8, n - 1))):
             groups = {}
             for i, v in enumerate(vals):
                 groups.setdefault(str(v), []).append(i)
             out[k] = groups
-        elif numeric and n >= 6:
+        elif numeric and n >= 3:
             edges = np.quantile(vals, [1 / 3, 2 / 3])
             groups = {}
             for i, v in enumerate(vals):
