@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 
 NAME = "train-gestures"
-HELP = "train the gesture recogniser (LBP histograms + five SVMs) from an annotated clip folder"
+HELP = "train the gesture recogniser (LBP histograms + five SVMs) from annotated clip folders"
 DESCRIPTION = """\
 Run the recogniser's ROI and tracking over every clip of CLIPS, cut hand windows at the
 annotated boxes (or the tracked ROI where a clip has no boxes) and "none" windows outside the
