@@ -61,6 +61,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="play a video-file camera at its own rate (a device always is)")
 
 
+def _login():
+    try:
+        return getpass.getuser()
+    except (OSError, KeyError):  # no login name in this environment (containers, services)
+        return None
+
+
 def _size(text):
     if text is None:
         return None
@@ -83,7 +90,7 @@ def run(args) -> int:
     schedule = ScheduleConfig(gestures=parse_gestures(args.gestures), repeats=args.repeats,
                               lead_s=args.lead, ready_s=args.ready, hold_s=args.hold,
                               rest_s=args.rest, shuffle=args.shuffle, seed=args.seed)
-    subject = args.subject or getpass.getuser() or "subject"
+    subject = args.subject or _login() or "subject"
     if args.out.exists() and not args.out.is_dir():
         raise ValueError(f"{args.out}: exists and is not a folder; OUT is the folder the clips "
                          "go to.")
