@@ -147,6 +147,7 @@ class HandFinder:
         self.motion.reset()
         self.edges.reset()
         self.tracks: list[HandTracker] = []
+        self.measured: set[int] = set()
         self._next_id = 0
         self._size = None
         self._frame = None
@@ -201,6 +202,7 @@ class HandFinder:
     def _associate(self, boxes, t):
         """Greedy IoU assignment of candidate boxes to tracks (oldest first), then births."""
         free = list(range(len(boxes)))
+        self.measured = set()  # ids of the tracks that got an ROI box on this frame
         for tr in self.tracks:
             best, best_iou = None, tr.gate
             if tr._kf is not None:
@@ -212,6 +214,8 @@ class HandFinder:
             if best is not None:
                 free.remove(best)
             tr.update(None if best is None else boxes[best], t)
+            if best is not None:
+                self.measured.add(tr.track_id)
         self.tracks = [tr for tr in self.tracks if tr._kf is not None]
         for j in free:
             if len(self.tracks) >= self.config.max_tracks:
@@ -221,6 +225,7 @@ class HandFinder:
             self._next_id += 1
             tr.update(boxes[j], t)
             self.tracks.append(tr)
+            self.measured.add(tr.track_id)
 
     def _grown(self, box, margin):
         if box is None:
@@ -364,8 +369,12 @@ class GestureRecognizer:
         cache = {}
         for tid, box, win in obs.tracks:
             prev = self._cache.get(tid)
+            # Reusing a coasting track's last answer was measured worse (a hand that leaves
+            # keeps its gesture for max_missed frames: more false alarms); only an unchanged
+            # window keeps its answer.
             if prev is not None and cv2.norm(win, prev[0], cv2.NORM_L1) <= self._reuse * win.size:
-                label, score = prev[1], prev[2]  # the hand has not changed: same answer
+                # the hand has not changed: same answer
+                label, score = prev[1], prev[2]
                 cache[tid] = prev
             else:
                 label, score, _ = self.classify(win)
