@@ -16,6 +16,7 @@ learning  COACH on cart-pole, N episodes, simulated subjects through the camera 
     python benchmarks/bench_camera_channel.py --only cost video
     python benchmarks/bench_camera_channel.py --only learning --subjects 0 1 2 --episodes 40
     python benchmarks/bench_camera_channel.py --only learning --oracle      # timing only
+    python benchmarks/bench_camera_channel.py --only learning --oracle --keyboard-credit  # ablation
 
 The gesture model: --model PATH, else ./handcoach-demo/model (from `handcoach demo`), else one
 is trained on a small rendered clip set first. The machine is shared: CPU seconds of this
@@ -197,8 +198,15 @@ class OracleRecognizer:
         return [] if ev is None else [ev]
 
 
-def bench_learning(model_path: Path, work: Path, subjects, episodes: int, oracle: bool = False) -> None:
+def bench_learning(model_path: Path, work: Path, subjects, episodes: int, oracle: bool = False,
+                   after_end_s: float = 0.8, keyboard_credit: bool = False) -> None:
+    """COACH through both channels. The teacher's reaction to a fall counts for ``after_end_s``
+    (as in the experiments); the camera channel's credit window is the keyboard's moved by the
+    channel's delay (`CameraStudio.credit_window`) unless ``keyboard_credit``."""
+    import dataclasses
     import shutil
+
+    from handcoach.learning.credit import UniformDelay
 
     from handcoach.commands._camera import camera_studio, describe_costs
     from handcoach.learning.metrics import first_episode_reaching
@@ -206,16 +214,23 @@ def bench_learning(model_path: Path, work: Path, subjects, episodes: int, oracle
 
     what = " (oracle recognition: gesture timing only)" if oracle else ""
     print(f"\n== COACH on cart-pole, {episodes} episodes: camera channel{what} vs keyboard channel")
+    print(f"after_end_s {after_end_s:g}; camera credit window "
+          f"{'the keyboard one' if keyboard_credit else 'moved by the channel delay'}")
     print(f"{'subject':>7} {'channel':>8} {'AP':>8} {'EC':>5} {'first 5000':>10} {'sim s':>7} {'CPU s':>7}")
     for n in subjects:
         for channel in ("keyboard", "camera"):
             cfg = SessionConfig(env="cartpole", learner="coach", subject=n, episodes=episodes,
-                                channel=channel, source_params={"gestures": str(model_path)} if channel == "camera" else {})
+                                channel=channel, after_end_s=after_end_s,
+                                source_params={"gestures": str(model_path)} if channel == "camera" else {})
             out = work / f"learn-{channel}-s{n}"
             shutil.rmtree(out, ignore_errors=True)
             studio = camera_studio(cfg, model_path) if channel == "camera" else None
             if studio is not None and oracle:
                 studio.recognizer = OracleRecognizer(studio)
+                studio.stream.frame = lambda t: None   # the oracle reads the schedule, not pixels
+            if studio is not None and not keyboard_credit:
+                low, high = studio.credit_window()
+                cfg = dataclasses.replace(cfg, learner_params={"delay": UniformDelay(low, high).to_dict()})
             c0 = _cpu()
             res = Session(cfg, out, channel_factory=None if studio is None else studio.channel).run(progress=True)
             cpu = _cpu() - c0
@@ -237,7 +252,12 @@ def main() -> None:
     p.add_argument("--subjects", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--episodes", type=int, default=40)
     p.add_argument("--oracle", action="store_true",
-                   help="learning: read the shown gesture instead of recognising it (timing only)")
+                   help="learning: read the shown gesture instead of recognising it (timing only; "
+                        "no frame is rendered, so the costs printed are not the channel's)")
+    p.add_argument("--after-end", type=float, default=0.8,
+                   help="learning: seconds the teacher's reaction to a fall counts (default 0.8)")
+    p.add_argument("--keyboard-credit", action="store_true",
+                   help="learning: the camera channel keeps the keyboard's credit window (ablation)")
     args = p.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     import cv2
@@ -249,7 +269,8 @@ def main() -> None:
     if "video" in args.only:
         bench_video(model_path, args.work, args.minutes)
     if "learning" in args.only:
-        bench_learning(model_path, args.work, args.subjects, args.episodes, oracle=args.oracle)
+        bench_learning(model_path, args.work, args.subjects, args.episodes, oracle=args.oracle,
+                       after_end_s=args.after_end, keyboard_credit=args.keyboard_credit)
 
 
 if __name__ == "__main__":

@@ -11,10 +11,20 @@ How the intended signal becomes a gesture (`GestureTiming`):
 
 - correction +1/-1 -> "positive"/"negative", evaluation +1/-1 -> "reward"/"punishment"; no
   signal -> ``idle`` ("neutral", the paper's gesture for "no feedback").
-- A gesture is shown for at least ``min_hold_s`` (0.5 s: a person needs about that long to form
-  and show one, DESIGN.md), however short the key press it stands for; the neutral pose at
-  least ``min_idle_s``. While the teacher keeps meaning it, it stays.
 - Changing gesture takes ``change_s`` (the hand moves through an in-between pose, in view).
+- A gesture lasts at least ``min_hold_s`` (0.5 s: a person needs about that long to form and
+  show one, DESIGN.md) from the moment the hand starts forming it, however short the key press
+  it stands for: it is *shown* (posed) for at least ``min_hold_s - change_s``. While the teacher
+  keeps meaning it, it stays; once the teacher sees the action right (the same dead band as at
+  the keyboard) the hand lets go. The neutral pose is shown at least ``min_idle_s``.
+
+  Measured (oracle recognition, subjects 0-2, 40 episodes, after_end_s 0.8): with the pose
+  itself held at least 0.5 s on top of the 0.3 s change, COACH never learned (AP 25-45) — the
+  hand went on showing a correction after the teacher had let go, and more shown-correction
+  frames were against the teacher's wish than with it, so the policy overshot every time.
+- What reaches the bus is late by the channel's own delay (`CameraStudio.channel_delay_s`: the
+  change plus the recogniser's hold decoder), on top of the teacher's reaction; the learner's
+  credit window should be moved by that much (`CameraStudio.credit_window`).
 - At the start the hand comes into view (the stream's approach, 0.5 s).
 
 A `CameraStudio` lives for the whole session (one person, one stream, one recogniser whose
@@ -58,7 +68,8 @@ class GestureTiming:
     """How long a person takes to show gestures (seconds)."""
 
     min_hold_s: float = 0.5
-    """Shortest a feedback gesture is shown, however short the press it stands for."""
+    """Shortest a feedback gesture lasts, however short the press it stands for, counted from
+    the moment the hand starts forming it (``change_s`` included)."""
     min_idle_s: float = 0.25
     """Shortest the neutral (no feedback) pose is shown between two gestures."""
     change_s: float = 0.3
@@ -76,6 +87,12 @@ class GestureTiming:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @property
+    def min_shown_s(self) -> float:
+        """Shortest a feedback gesture is posed: ``min_hold_s - change_s`` (0 when the change
+        alone takes that long; the pose then lasts at least one frame)."""
+        return max(0.0, self.min_hold_s - self.change_s)
 
 
 def subject_appearance(subject: int):
@@ -163,8 +180,8 @@ class CameraStudio:
 
     # -- scheduling the hand
     def _schedule(self, gesture: str, start: float) -> None:
-        d = self.timing.min_idle_s if gesture == self.timing.idle else self.timing.min_hold_s
-        self._next = self.stream.show(gesture, start, d)
+        d = self.timing.min_idle_s if gesture == self.timing.idle else self.timing.min_shown_s
+        self._next = self.stream.show(gesture, start, max(d, 1.0 / self.fps))
         self.shown[gesture] = self.shown.get(gesture, 0) + 1
 
     def _plan(self, t: float) -> None:
@@ -184,7 +201,7 @@ class CameraStudio:
         if want == cur.gesture:
             self._latched = None
         step = 1.0 / self.fps
-        minimum = tm.min_idle_s if cur.gesture == tm.idle else tm.min_hold_s
+        minimum = tm.min_idle_s if cur.gesture == tm.idle else tm.min_shown_s
         if want != cur.gesture and t >= cur.start + minimum:
             # let go now; the next gesture is formed change_s later
             self._cur = self.stream.set_end(cur, max(t, cur.start + step))
@@ -192,6 +209,22 @@ class CameraStudio:
             self._latched = None
         elif cur.end <= t + step:
             self._cur = self.stream.set_end(cur, t + 2 * step)
+
+    def channel_delay_s(self) -> float:
+        """How much later than the teacher's intention its feedback reaches the bus (s): the
+        hand's change to the gesture plus the frames the recogniser's hold decoder waits for."""
+        k = getattr(getattr(self.recognizer, "decoder", None), "k", 3)
+        return self.timing.change_s + float(k) / self.fps
+
+    def credit_window(self, low: float = 0.2, high: float = 0.8) -> tuple[float, float]:
+        """The learner's uniform credit window for this channel: the keyboard's ``(low, high)``
+        (the teacher's reaction) moved later by `channel_delay_s`, rounded to 0.1 s.
+
+        Measured (oracle recognition, subjects 0-2, 40 episodes): with the keyboard's window
+        (0.2, 0.8) COACH learned for none of them; with (0.6, 1.2) it reached 5,000-step
+        episodes for all three (EC 13, 13, 10)."""
+        d = self.channel_delay_s()
+        return (round(low + d, 1), round(high + d, 1))
 
     def advance(self, until: float, publisher=None) -> None:
         """Show and recognise every frame up to ``until``; publish its feedback if a publisher

@@ -20,7 +20,7 @@ def test_signals_map_to_the_papers_gestures():
     assert signal_gesture(Signal()) == "neutral"
 
 
-def test_a_one_step_press_is_shown_for_the_minimum_hold_after_a_change(gesture_model):
+def test_a_one_step_press_lasts_the_minimum_hold_change_included(gesture_model):
     studio = _studio(gesture_model, scene=False, effects=False)
     ch = studio.channel(FeedbackBus())
     t, dt = 0.0, 0.02
@@ -32,9 +32,32 @@ def test_a_one_step_press_is_shown_for_the_minimum_hold_after_a_change(gesture_m
     first, pos, after = holds[:3]
     assert first.start == pytest.approx(0.5)               # the hand comes into view first
     assert pos.start - first.end == pytest.approx(GestureTiming().change_s)
-    assert pos.end - pos.start >= GestureTiming().min_hold_s - 1e-9
+    tm = GestureTiming()
+    # formed in change_s, then posed until min_hold_s has passed since it began to form
+    assert pos.end - first.end == pytest.approx(tm.min_hold_s, abs=1 / 30 + 1e-9)
+    assert pos.end - pos.start >= tm.min_hold_s - tm.change_s - 1e-9
     assert after.start - pos.end == pytest.approx(GestureTiming().change_s)
     assert studio.frames == int(149 * dt * 30 + 0.02 * 30) + 1   # frames up to the last step's end
+
+
+def test_a_long_press_is_shown_as_long_as_it_is_meant(gesture_model):
+    studio = _studio(gesture_model, scene=False, effects=False)
+    ch = studio.channel(FeedbackBus())
+    for k in range(150):                       # "less" meant from 1 s to 2 s
+        ch.send(k * 0.02, Signal("correction", -1) if 50 <= k < 100 else Signal())
+    neg = [h for h in studio.stream.holds if h.gesture == "negative"]
+    assert len(neg) == 1
+    # posed from 1 s + change_s until the teacher lets go at 2 s (within a frame)
+    assert neg[0].start == pytest.approx(1.0 + GestureTiming().change_s, abs=1 / 30 + 1e-9)
+    assert neg[0].end == pytest.approx(2.0, abs=1 / 30 + 1e-9)
+
+
+def test_the_credit_window_moves_by_the_channels_delay(gesture_model):
+    studio = _studio(gesture_model)
+    k = studio.recognizer.decoder.k
+    assert studio.channel_delay_s() == pytest.approx(GestureTiming().change_s + k / 30)
+    assert studio.credit_window() == (round(0.2 + studio.channel_delay_s(), 1),
+                                      round(0.8 + studio.channel_delay_s(), 1))
 
 
 def test_only_what_the_recogniser_saw_reaches_the_bus(gesture_model):
