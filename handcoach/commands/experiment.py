@@ -22,7 +22,7 @@ example:
   handcoach experiment table1 --quick --out /tmp/t1q
   handcoach experiment table1 --out runs/table1 --columns dribble cartpole-keyboard
   handcoach experiment table1 --out runs/table1 --columns cartpole-camera --gestures model.npz
-  handcoach experiment table1 --out /shared/table1 --scheduler tcp://10.0.0.5:8786
+  handcoach experiment table1 --out /shared/table1 --scheduler tcp://scheduler-host:8786
 """
 
 _COLUMNS = ("dribble", "cartpole-keyboard", "cartpole-camera")
