@@ -1,6 +1,6 @@
 """The camera channel's cost, teaching from a long video, and what the camera channel teaches.
 
-Three measurements (each alone with --only):
+Four measurements (each alone with --only):
 
 cost      render + recognise seconds per simulated second of the camera channel (one scripted
           teacher holding corrections on and off, 50 Hz sends, 30 fps frames), against the
@@ -9,6 +9,8 @@ cost      render + recognise seconds per simulated second of the camera channel 
 video     a 5-minute 640x480 video (a 30 s render of gestures repeated ten times, mp4v) taught
           from with `handcoach teach --video` in a child process limited to one thread; its CPU
           time against the video's 300 s says how much faster than real time it runs.
+delay     from the teacher's intention to the bus, oracle vs recogniser, per subject: onset
+          delay, feedback after the release, missed presses, wrong-sign correction events.
 learning  COACH on cart-pole, N episodes, simulated subjects through the camera channel and
           through the keyboard channel (same seeds): AP, EC, first 5,000-step episode per
           subject. The paper's hand-gesture COACH AP is 3,383 (keyboard 4,317).
@@ -198,6 +200,45 @@ class OracleRecognizer:
         return [] if ev is None else [ev]
 
 
+def bench_delay(model, subjects) -> None:
+    """From the teacher's intention to the bus: 8 presses of 0.4 s (alternating sign, 2 s apart)
+    per subject, with the oracle and with the recogniser: onset delay, how long feedback goes on
+    after the release, presses missed, correction events of the wrong sign."""
+    from handcoach.gestures.camera_channel import CameraStudio
+    from handcoach.learning import FeedbackBus, Signal
+
+    presses = [(1.0 + 2 * i, 1.4 + 2 * i, 1 if i % 2 == 0 else -1) for i in range(8)]
+    print("\n== channel delay: 8 presses of 0.4 s per subject")
+    for n in subjects:
+        for oracle in (True, False):
+            studio = CameraStudio(model, dt=0.02, subject=n, seed=0)
+            if oracle:
+                studio.recognizer = OracleRecognizer(studio)
+                studio.stream.frame = lambda t: None
+            bus = FeedbackBus()
+            ch = studio.channel(bus)
+            got = []
+            for k in range(int(17.5 / 0.02)):
+                t = k * 0.02
+                sig = next((Signal("correction", v) for a, b, v in presses if a <= t < b), Signal())
+                ch.send(t, sig)
+                got += [f for f in bus.take(t + 0.02) if f.kind == "correction"]
+            on, off, wrong, miss = [], [], 0, 0
+            for a, b, v in presses:
+                fbs = [f for f in got if a <= f.t < a + 2.0]
+                right = [f for f in fbs if f.value == v]
+                wrong += len(fbs) - len(right)
+                if right:
+                    on.append(right[0].t - a)
+                    off.append(right[-1].t - b)
+                else:
+                    miss += 1
+            fmt = lambda xs: f"{np.mean(xs):.2f}" if xs else "-"
+            print(f"subject {n} {'oracle' if oracle else 'recogniser':>10}: onset {fmt(on)} s, "
+                  f"published {fmt(off)} s after release, missed {miss}/8, wrong-sign events "
+                  f"{wrong} of {len(got)} (channel_delay_s {studio.channel_delay_s():.2f})", flush=True)
+
+
 def bench_learning(model_path: Path, work: Path, subjects, episodes: int, oracle: bool = False,
                    after_end_s: float = 0.8, keyboard_credit: bool = False) -> None:
     """COACH through both channels. The teacher's reaction to a fall counts for ``after_end_s``
@@ -244,7 +285,7 @@ def bench_learning(model_path: Path, work: Path, subjects, episodes: int, oracle
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--only", nargs="+", choices=["cost", "video", "learning"], default=["cost", "video"])
+    p.add_argument("--only", nargs="+", choices=["cost", "video", "delay", "learning"], default=["cost", "video"])
     p.add_argument("--model", type=Path)
     p.add_argument("--work", type=Path, default=Path("/tmp/handcoach-bench-camera"))
     p.add_argument("--seconds", type=float, default=30.0, help="simulated seconds for the cost run")
@@ -268,6 +309,8 @@ def main() -> None:
         bench_cost(model, args.seconds)
     if "video" in args.only:
         bench_video(model_path, args.work, args.minutes)
+    if "delay" in args.only:
+        bench_delay(model, args.subjects)
     if "learning" in args.only:
         bench_learning(model_path, args.work, args.subjects, args.episodes, oracle=args.oracle,
                        after_end_s=args.after_end, keyboard_credit=args.keyboard_credit)
