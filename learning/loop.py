@@ -222,12 +222,10 @@ def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_see
         src_step(t, obs, action)
         taken = take(t + dt)
         if taken:
+            pos = _positives(taken)
             n_fb += len(taken)
-            for fb in taken:
-                if fb.value > 0:
-                    n_pos += 1
-                else:
-                    n_neg += 1
+            n_pos += pos
+            n_neg += len(taken) - pos
             if on_feedback is not None:
                 on_feedback(episode, k, taken)
         update(obs, action, reward, taken, next_obs, terminated, t)
@@ -250,12 +248,11 @@ def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_see
                 src_step(t, last_obs, last_action)
             taken = take(t + dt)
             if taken:
+                pos = _positives(taken)
                 n_fb += len(taken)
+                n_pos += pos
+                n_neg += len(taken) - pos
                 for fb in taken:
-                    if fb.value > 0:
-                        n_pos += 1
-                    else:
-                        n_neg += 1
                     deliver(fb)
                 if on_feedback is not None:
                     on_feedback(episode, n_steps + j, taken)
@@ -266,3 +263,8 @@ def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_see
     stats.positive, stats.negative, stats.terminated = n_pos, n_neg, bool(terminated)
     stats.t_end = t0 + k * dt
     return stats
+
+
+def _positives(taken) -> int:
+    """How many of the feedback events taken at one step say +1 (the rest say -1)."""
+    return sum(1 for fb in taken if fb.value > 0)
