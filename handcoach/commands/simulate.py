@@ -42,11 +42,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="step cap per episode (default the env's: 5000 for cart-pole)")
     parser.add_argument("--credit", type=float, nargs=2, metavar=("LOW", "HIGH"),
                         help="credit window in seconds for the learner's uniform delay "
-                             "(default the learner's: 0.2 0.8)")
+                             "(default the learner's: 0.2 0.8; with --channel camera, moved later by "
+                             "the channel's delay: 0.6 1.2)")
     parser.add_argument("--after-end", type=float, metavar="S",
                         help="seconds after an episode ends during which the teacher's reaction "
                              "to its end still counts, credited to its last steps (default 0: "
-                             "the reset cuts it off; at most 1, the pause between episodes)")
+                             "the reset cuts it off; 0.8 with --channel camera; at most 1, the pause "
+                             "between episodes)")
     parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                         help="a learner constructor parameter, VALUE as JSON (repeatable), "
                              "e.g. --param beta=0.3")
@@ -123,6 +125,28 @@ def build_config(args):
     return SessionConfig.from_dict(base)
 
 
+def _camera_defaults(config, studio, args):
+    """A camera session's defaults where the user gave none: the credit window moved later by
+    the channel's own delay (gesture change + decoder frames, on top of the teacher's reaction)
+    and the teacher's reaction to an episode's end counted for 0.8 s. Measured with an oracle
+    recogniser, COACH learned cart-pole for subjects 0-2 only with both (issue 6's note)."""
+    import dataclasses
+
+    from handcoach.learning.credit import UniformDelay
+
+    changes = {}
+    if args.credit is None and config.learner in ("coach", "tamer", "actamer"):
+        low, high = studio.credit_window()
+        changes["learner_params"] = {**config.learner_params, "delay": UniformDelay(low, high).to_dict()}
+        print(f"camera channel: credit window {low:.1f}-{high:.1f} s (the keyboard's 0.2-0.8 s "
+              "moved by the channel's delay; --credit overrides)")
+    if args.after_end is None:
+        changes["after_end_s"] = 0.8
+        print("camera channel: the teacher's reaction up to 0.8 s after an episode ends counts "
+              "(--after-end overrides)")
+    return dataclasses.replace(config, **changes) if changes else config
+
+
 def run(args) -> int:
     from handcoach.learning.metrics import first_episode_reaching
     from handcoach.learning.session import Session
@@ -141,6 +165,8 @@ def run(args) -> int:
         if model is None:
             raise ValueError("--channel camera needs --gestures MODEL (train one with `handcoach train-gestures`).")
         studio = camera_studio(config, model)
+        if args.resume is None:
+            config = _camera_defaults(config, studio, args)
     elif args.gestures is not None:
         raise ValueError("--gestures applies to --channel camera only.")
     result = Session(config, folder, channel_factory=None if studio is None else studio.channel).run(
