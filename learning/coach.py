@@ -131,9 +131,10 @@ class COACH(LearnerBase):
         key = x.tobytes()
         if key == self._last_key:
             return self._last_f
-        if x.shape[0] != self.features.n_dims:
-            check_obs(x, self.features.n_dims, "COACH")
-        f = self.features(x)  # raises on NaN
+        feats = self.features
+        if x.shape[0] != feats.n_dims:
+            check_obs(x, feats.n_dims, "COACH")
+        f = feats._one(x)  # a (d,) float64 vector by now; raises on NaN
         self._last_key, self._last_f = key, f
         return f
 

@@ -20,7 +20,9 @@ import math
 from dataclasses import dataclass
 from typing import Callable, Protocol, runtime_checkable
 
+import gymnasium as gym
 import numpy as np
+from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker, TimeLimit
 
 from .feedback import FeedbackBus, FeedbackChannel, KeyboardChannel
 from .teachers import SimulatedTeacher
@@ -211,6 +213,14 @@ def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_see
     obs, _ = env.reset(seed=env_seed)
     act, update, env_step, take, src_step = learner.act, learner.update, env.step, bus.take, source.step
     cap = max_steps if max_steps is not None else math.inf
+    direct = _direct_step(env)
+    time_limit = math.inf
+    if direct is not None:
+        # Only bookkeeping wrappers: step the env itself and apply their time limit here (the
+        # same transitions; ~5 us a step less on cart-pole, where a step costs ~30-60 us).
+        env_step, time_limit, limiters = direct
+    if type(source) is NoSource:
+        src_step = _no_step
     ret = 0.0
     n_fb = n_pos = n_neg = 0
     k = 0
@@ -219,6 +229,8 @@ def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_see
         t = t0 + k * dt
         action = act(obs)
         next_obs, reward, terminated, truncated, _ = env_step(action)
+        if k + 1 >= time_limit:
+            truncated = True
         src_step(t, obs, action)
         taken = take(t + dt)
         if taken:
@@ -234,6 +246,9 @@ def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_see
         k += 1
         if terminated or truncated:
             break
+    if direct is not None:
+        for w in limiters:  # as if every step had gone through them
+            w._elapsed_steps = k
     deliver = _late_feedback(learner) if after_end_s > 0 and k > 0 else None
     if deliver is not None:
         after_end = getattr(source, "after_end", None)
@@ -263,6 +278,32 @@ def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_see
     stats.positive, stats.negative, stats.terminated = n_pos, n_neg, bool(terminated)
     stats.t_end = t0 + k * dt
     return stats
+
+
+def _no_step(t, obs, action) -> None:
+    pass
+
+
+# Wrappers whose step only checks, orders or counts (what ``gym.make`` adds to our envs): the
+# loop may step the env under them and do their counting itself.
+_BOOKKEEPING = (TimeLimit, OrderEnforcing, PassiveEnvChecker)
+
+
+def _direct_step(env):
+    """``(env.unwrapped.step, time limit, the TimeLimit wrappers)`` when every wrapper around
+    ``env`` is one of `_BOOKKEEPING` (None otherwise: then the loop steps the wrappers)."""
+    limit, limiters = math.inf, []
+    e = env
+    while isinstance(e, gym.Wrapper):
+        if type(e) not in _BOOKKEEPING:
+            return None
+        if type(e) is TimeLimit:
+            limit = min(limit, e._max_episode_steps)
+            limiters.append(e)
+        e = e.env
+    if e is env or not isinstance(e, gym.Env):
+        return None  # an unwrapped env (or a stand-in) is stepped as given
+    return e.step, limit, limiters
 
 
 def _positives(taken) -> int:

@@ -61,6 +61,13 @@ from .features import RBFFeatures
 
 __all__ = ["SARSALambda", "sarsa_cartpole_features", "sarsa_defaults_for"]
 
+
+def _vector(obs) -> np.ndarray:
+    """``obs`` as a float64 vector; the env's own (d,) float64 array passes through untouched."""
+    if type(obs) is np.ndarray and obs.dtype == np.float64 and obs.ndim == 1:
+        return obs
+    return np.asarray(obs, dtype=np.float64).reshape(-1)
+
 DRIBBLE_DEFAULTS = dict(alpha=0.1, gamma=1.0, lam=0.9, epsilon=0.2, epsilon_decay=0.95, q_init=0.0)
 CARTPOLE_DEFAULTS = dict(alpha=0.03, gamma=0.995, lam=0.9, epsilon=0.1, epsilon_decay=0.99)
 # Cart-pole's q_init is 1 / (1 - gamma) for whatever gamma the learner gets (from_env).
@@ -138,8 +145,11 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
         self.w_ = np.full((self.n_actions, features.n_features), self.q_init)
         self.traces_ = np.zeros_like(self.w_)
         self.episodes_ = 0
+        self._levels = [row.tolist() for row in self.actions]
+        self._tmp = np.empty_like(self.w_)  # alpha delta e, written in place every step
         self._next: tuple[bytes, int] | None = None  # (obs key, a') chosen in the last update
-        self._last: tuple[bytes, int] | None = None  # (obs key, a) returned by the last act
+        # (obs key, a, the array act returned, its values) of the last act
+        self._last: tuple | None = None
         self._cache: dict[bytes, np.ndarray] = {}
 
     @classmethod
@@ -177,16 +187,25 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
     def _choose(self, f: np.ndarray) -> tuple[int, np.ndarray]:
         """An epsilon-greedy level in the state with features ``f``, and Q(s, .)."""
         q = self.w_ @ f
-        if self.rng_.random() < self.epsilon_now:
-            return int(self.rng_.integers(self.n_actions)), q
-        return greedy(q, self.rng_), q
+        rng = self.rng_
+        if rng.random() < self.epsilon * self.epsilon_decay ** self.episodes_:
+            return int(rng.integers(self.n_actions)), q
+        # `greedy` in scalar form (a handful of floats: lists beat numpy calls); the same ties,
+        # the same random draw, so the same level.
+        values = q.tolist()
+        top = max(values)
+        if values.count(top) == 1:
+            return values.index(top), q
+        best = [k for k, v in enumerate(values) if v == top]
+        return best[int(rng.integers(len(best)))], q
 
     def _feat(self, x: np.ndarray, key: bytes) -> np.ndarray:
         """f(x), remembered for the two latest states (s' of an update is s of the next act)."""
         cache = self._cache
         f = cache.get(key)
         if f is None:
-            f = self.features(x)
+            feats = self.features
+            f = feats._one(x) if x.shape[0] == feats.n_dims else feats(x)  # _one: no re-checks
             if len(cache) >= 2:
                 cache.clear()
             cache[key] = f
@@ -198,46 +217,57 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
 
     def act(self, obs) -> np.ndarray:
         """The epsilon-greedy level's action (the a' picked by the last update, if for ``obs``)."""
-        x = np.asarray(obs, dtype=np.float64).reshape(-1)
+        x = _vector(obs)
         key = x.tobytes()
-        if self._next is not None and self._next[0] == key:
-            i = self._next[1]
+        nxt = self._next
+        if nxt is not None and nxt[0] == key:
+            i = nxt[1]
         else:
             i = self._choose(self._feat(x, key))[0]
         self._next = None
-        self._last = (key, i)
-        return self.actions[i].copy()
+        a = self.actions[i].copy()
+        self._last = (key, i, a, self._levels[i])
+        return a
 
     # ------------------------------------------------------------------ learning
     def update(self, obs, action, reward: float, feedback: Sequence = (), next_obs=None,
                terminated: bool = False, t: float = 0.0) -> None:
         """One SARSA(lambda) step; ``feedback`` is ignored (autonomous learner)."""
-        x = np.asarray(obs, dtype=np.float64).reshape(-1)
+        x = _vector(obs)
         key = x.tobytes()
         f = self._feat(x, key)
-        a = check_action(action, self.action_dim, "SARSALambda")
         r = float(reward)
         if not math.isfinite(r):
             raise ValueError(f"SARSALambda: the reward must be finite. Got {reward!r}.")
         last = self._last
-        if last is not None and last[0] == key and (self.actions[last[1]] == a).all():
-            i = last[1]
+        if (last is not None and last[0] == key and action is last[2]
+                and action.tolist() == last[3]):
+            i = last[1]  # the level act() returned, unchanged: valid by construction
         else:
-            i = nearest_level(self.actions, a)
-        q = float(self.w_[i] @ f)
-        self.traces_ *= self.gamma * self.lam
-        np.maximum(self.traces_[i], f, out=self.traces_[i])
+            a = check_action(action, self.action_dim, "SARSALambda")
+            if last is not None and last[0] == key and (self.actions[last[1]] == a).all():
+                i = last[1]
+            else:
+                i = nearest_level(self.actions, a)
+        w, traces = self.w_, self.traces_
+        q = float(w[i] @ f)
+        traces *= self.gamma * self.lam
+        row = traces[i]
+        np.maximum(row, f, out=row)
         if terminated or next_obs is None:
             target = r
             self._next = None
         else:
-            x2 = np.asarray(next_obs, dtype=np.float64).reshape(-1)
+            x2 = _vector(next_obs)
             key2 = x2.tobytes()
             f2 = self._feat(x2, key2)
             j, q2 = self._choose(f2)
             target = r + self.gamma * float(q2[j])
             self._next = (key2, j)
-        self.w_ += (self.alpha * (target - q)) * self.traces_
+        # w += (alpha delta) e, through a preallocated buffer (the same two roundings).
+        tmp = self._tmp
+        np.multiply(traces, self.alpha * (target - q), out=tmp)
+        np.add(w, tmp, out=w)
 
     def end_episode(self) -> None:
         """Clear the traces and decay epsilon."""

@@ -20,6 +20,8 @@ X_THRESHOLD = 2.4
 MAX_FORCE = 10.0
 """Newtons for action +1 (the actuator gear in cartpole.xml)."""
 
+_mj_step = mujoco.mj_step  # bound once: step() runs hundreds of thousands of times a session
+
 
 class CartPoleEnv(gym.Env):
     """Cart-pole balancing with a continuous force, simulated in MuJoCo.
@@ -127,11 +129,12 @@ class CartPoleEnv(gym.Env):
             self._clipped_steps += 1
         data = self.data
         data.ctrl[0] = u
-        mujoco.mj_step(self.model, data, self._n_substeps)
+        _mj_step(self.model, data, self._n_substeps)
         x, theta = data.qpos.tolist()
-        terminated = bool(x < -X_THRESHOLD or x > X_THRESHOLD or abs(theta) > self._fail_angle)
+        x_dot, theta_dot = data.qvel.tolist()
+        terminated = x < -X_THRESHOLD or x > X_THRESHOLD or abs(theta) > self._fail_angle
         info = {"clipped": clipped, "clipped_steps": self._clipped_steps, "force_n": MAX_FORCE * u}
-        return self._obs(), 1.0, terminated, False, info
+        return np.array((x, x_dot, theta, theta_dot)), 1.0, terminated, False, info
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -57,6 +57,9 @@ class CartPoleLQR:
 
     def __call__(self, obs) -> np.ndarray:
         u = -(self.K_ @ np.asarray(obs, dtype=np.float64))
+        if u.shape == (1,):  # one state: clip the scalar (np.clip costs 3x the rest; same values)
+            v = u.item()
+            return np.array([-1.0 if v < -1.0 else 1.0 if v > 1.0 else v], dtype=np.float32)
         return np.clip(u, -1.0, 1.0).astype(np.float32)
 
 
