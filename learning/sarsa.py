@@ -184,20 +184,19 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
         return self.epsilon * self.epsilon_decay ** self.episodes_
 
     # ------------------------------------------------------------------ acting
-    def _choose(self, f: np.ndarray) -> tuple[int, np.ndarray]:
-        """An epsilon-greedy level in the state with features ``f``, and Q(s, .)."""
-        q = self.w_ @ f
+    def _choose(self, f: np.ndarray) -> tuple[int, float]:
+        """An epsilon-greedy level in the state with features ``f``, and its Q(s, a)."""
+        values = (self.w_ @ f).tolist()  # a handful of floats: lists beat numpy calls
         rng = self.rng_
         if rng.random() < self.epsilon * self.epsilon_decay ** self.episodes_:
-            return int(rng.integers(self.n_actions)), q
-        # `greedy` in scalar form (a handful of floats: lists beat numpy calls); the same ties,
-        # the same random draw, so the same level.
-        values = q.tolist()
+            i = int(rng.integers(self.n_actions))
+            return i, values[i]
+        # `greedy` in scalar form: the same ties, the same random draw, so the same level.
         top = max(values)
         if values.count(top) == 1:
-            return values.index(top), q
+            return values.index(top), top
         best = [k for k, v in enumerate(values) if v == top]
-        return best[int(rng.integers(len(best)))], q
+        return best[int(rng.integers(len(best)))], top
 
     def _feat(self, x: np.ndarray, key: bytes) -> np.ndarray:
         """f(x), remembered for the two latest states (s' of an update is s of the next act)."""
@@ -262,7 +261,7 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
             key2 = x2.tobytes()
             f2 = self._feat(x2, key2)
             j, q2 = self._choose(f2)
-            target = r + self.gamma * float(q2[j])
+            target = r + self.gamma * q2
             self._next = (key2, j)
         # w += (alpha delta) e, through a preallocated buffer (the same two roundings).
         tmp = self._tmp

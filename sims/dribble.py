@@ -224,35 +224,46 @@ class DribbleEnv(gym.Env):
 
     def _walk(self) -> int:
         """Advance the gait and the ball by one control period; return the number of pushes."""
+        # The hot loop of the env (20 substeps a step): the gait state lives in locals and is
+        # written back before anything that reads it (_plan_step) and at the end; the arithmetic
+        # is the same, operation for operation.
         model, data, h, v = self.model, self.data, self._h, self._v
+        qpos, qvel = data.qpos, data.qvel
         r = self._ball_radius
+        feet = self._feet
+        cos, sin, pi, mj_step = math.cos, math.sin, math.pi, mujoco.mj_step
+        x, tau, T = self._x, self._tau, self._T
+        swing, liftoff, landing = self._swing, self._liftoff, self._landing
         pushes = 0
         for _ in range(self._n_substeps):
-            self._x += v * h
-            self._tau += h
-            if self._tau >= self._T:                                     # swing foot lands
-                self._feet[self._swing] = self._landing
-                self._tau -= self._T
-                self._T = self._draw_step_duration()
-                self._swing = 1 - self._swing
+            x += v * h
+            tau += h
+            if tau >= T:                                                 # swing foot lands
+                feet[swing] = landing
+                tau -= T
+                self._x, self._tau = x, tau
+                T = self._T = self._draw_step_duration()
+                swing = self._swing = 1 - swing
                 self._plan_step()
+                liftoff, landing = self._liftoff, self._landing
             # The swing foot follows a cosine profile from lift-off to the landing point planned
             # at lift-off (walk engines plan a step when it starts; a new speed shows from the
             # next step on).
-            s = self._tau / self._T
-            stride = self._landing - self._liftoff
-            foot = self._liftoff + stride * 0.5 * (1.0 - math.cos(math.pi * s))
-            foot_speed = stride * 0.5 * math.pi / self._T * math.sin(math.pi * s)
-            self._feet[self._swing] = foot
-            mujoco.mj_step(model, data)
+            s = tau / T
+            stride = landing - liftoff
+            foot = liftoff + stride * 0.5 * (1.0 - cos(pi * s))
+            foot_speed = stride * 0.5 * pi / T * sin(pi * s)
+            feet[swing] = foot
+            mj_step(model, data)
             toe = foot + FOOT_HALF_LENGTH
-            if data.qpos[0] - r <= toe and foot_speed > data.qvel[0]:
+            if qpos[0] - r <= toe and foot_speed > qvel[0]:
                 kick = PUSH_GAIN * foot_speed
                 if self.push_noise > 0:
                     kick *= 1.0 + self.push_noise * self.np_random.standard_normal()
-                data.qvel[0] = max(kick, foot_speed)
-                data.qpos[0] = toe + r
+                qvel[0] = max(kick, foot_speed)
+                qpos[0] = toe + r
                 pushes += 1
+        self._x, self._tau, self._T, self._swing = x, tau, T, swing
         self._pushes += pushes
         return pushes
 
