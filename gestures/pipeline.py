@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from handcoach.gestures.decoder import GestureEvent, HoldDecoder, TrackHolds
-from handcoach.gestures.roi import ColourEdgeROI, MotionROI, box_iou
+from handcoach.gestures.roi import ColourEdgeROI, MotionROI, SkinBox, box_iou
 from handcoach.gestures.tracking import HandTracker
 
 __all__ = ["RecognizerConfig", "HandFinder", "HandObservation", "GestureRecognizer", "FrameResult",
@@ -56,6 +56,10 @@ class RecognizerConfig:
     per_track_holds: bool = True
     """One hold decoder per track (`TrackHolds`); False: one decoder fed the best-scoring
     track's label on each frame (models written before this setting existed)."""
+    skin: dict | None = field(default_factory=dict)
+    """Keyword parameters of `SkinBox`, which cuts the ROI's boxes (before tracking) and the
+    tracked boxes (before the window) down to their largest skin-coloured moving region;
+    None: the boxes as they are (models written before this setting existed)."""
 
     def __post_init__(self):
         if isinstance(self.working_width, bool) or not isinstance(self.working_width, int) or self.working_width < 16:
@@ -83,6 +87,11 @@ class RecognizerConfig:
         for name in ("motion", "edges", "tracker", "decoder"):
             if not isinstance(getattr(self, name), dict):
                 raise ValueError(f"The '{name}' field of RecognizerConfig must be a dict of parameters.")
+        if self.skin is not None and not isinstance(self.skin, dict):
+            raise ValueError(
+                f"The 'skin' field of RecognizerConfig must be a dict of SkinBox parameters or None. "
+                f"Got {self.skin!r} instead."
+            )
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -93,6 +102,8 @@ class RecognizerConfig:
         unknown = sorted(set(d) - known)
         if unknown:
             raise ValueError(f"{where}: unknown recogniser setting(s) {unknown}; expected some of {sorted(known)}.")
+        # a saved configuration without the setting windowed the tracked box as it was
+        d = {"skin": None, **d}
         # a saved configuration without the setting decoded the best track only
         return cls(**{"per_track_holds": False, **d})
 
@@ -135,7 +146,9 @@ class HandFinder:
 
     Every hand candidate of the motion branch (up to ``config.max_tracks``) gets its own
     `HandTracker`; candidates are assigned to tracks by IoU with the track's box, unassigned
-    ones start new tracks. The background is frozen inside every tracked box.
+    ones start new tracks. The background is frozen inside every tracked box. With
+    ``config.skin`` `SkinBox` cuts each candidate's box to its hand before it is tracked, and
+    each filtered box before its window is cut.
 
     Parameters
     ----------
@@ -147,6 +160,7 @@ class HandFinder:
         c = self.config
         self.motion = MotionROI(**c.motion)
         self.edges = ColourEdgeROI(**c.edges)
+        self.skin = SkinBox(**c.skin) if c.skin is not None else None
         HandTracker(**c.tracker)  # validates the parameters once, here
         self.reset()
 
@@ -195,11 +209,17 @@ class HandFinder:
         m = self.motion(small, freeze)
         e = self.edges(small, freeze)
         self._moving = cv2.bitwise_or(self.motion.foreground, e.mask)
-        self._associate([c.box for c in m.candidates], t)
+        boxes = [c.box for c in m.candidates]
+        if self.skin is not None:
+            # the Kalman filter follows the hand, not the arm or mover it is joined to
+            boxes = [self.skin(small, self.motion.foreground, b) for b in boxes]
+        self._associate(boxes, t)
         tracks = []
         for tr in self.tracks:
             box = tr.box
             if box is not None:
+                if self.skin is not None:
+                    box = self.skin(small, self.motion.foreground, box)  # the filtered box too
                 full = self._to_frame(box)
                 win = self.window(full)
                 if win is not None:

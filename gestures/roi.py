@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-__all__ = ["RoiResult", "MotionROI", "ArmCut", "ColourEdgeROI", "box_iou"]
+__all__ = ["RoiResult", "MotionROI", "ArmCut", "ColourEdgeROI", "SkinBox", "box_iou"]
 
 
 @dataclass
@@ -370,3 +370,77 @@ class ColourEdgeROI:
             return RoiResult(None, out, 0)
         x, y, bw, bh = cv2.boundingRect(out)
         return RoiResult((x, y, bw, bh), out, area)
+
+
+class SkinBox:
+    """Cut a tracked box down to the hand: the largest skin-coloured moving region inside it.
+
+    The moving blob a track follows is often more than the hand: the sleeve or forearm that
+    moves with it (when it does not reach a frame border `ArmCut` cannot tell), or a moving
+    thing behind that touches it. Measured on held-out renders (issue 5), the tracked box
+    covered a median 95 % of the annotated hand box but only half of the box was hand. Skin
+    chroma (YCrCb, independent of brightness over the usual skin tones) inside the moving mask
+    picks the hand out of those; its largest 8-connected component is the new box.
+
+    Parameters
+    ----------
+    cr, cb : (low, high) pairs, default=(135, 180), (70, 135)
+        Skin range of the Cr and Cb channels (OpenCV's 8-bit YCrCb). Chosen on held-out renders
+        (box IoU with the annotation, 5 ranges about the classic (133-173, 77-127)).
+    min_fraction : float, default=0.1
+        The box is kept as it is unless at least this fraction of its moving pixels is skin
+        (a gloved hand, a grey frame: no colour to go by).
+    min_pixels : int, default=10
+        ... and at least this many.
+
+    Examples
+    --------
+    >>> frame = np.full((60, 80, 3), 90, np.uint8)
+    >>> frame[10:30, 20:40] = (120, 160, 220)        # a skin-coloured hand (BGR)
+    >>> frame[30:60, 25:35] = (160, 60, 40)          # its blue sleeve, moving with it
+    >>> moving = np.zeros((60, 80), np.uint8); moving[10:60, 20:40] = 255
+    >>> SkinBox()(frame, moving, (20, 10, 20, 50))
+    (20, 10, 20, 20)
+    """
+
+    def __init__(self, cr=(135, 180), cb=(70, 135), min_fraction=0.1, min_pixels=10):
+        for name, pair in (("cr", cr), ("cb", cb)):
+            if (not isinstance(pair, (tuple, list)) or len(pair) != 2
+                    or any(isinstance(v, bool) or not isinstance(v, (int, float, np.number)) for v in pair)
+                    or not 0 <= pair[0] <= pair[1] <= 255):
+                raise ValueError(
+                    f"The '{name}' parameter of SkinBox must be a (low, high) pair with "
+                    f"0 <= low <= high <= 255. Got {pair!r} instead."
+                )
+        _check_number(min_fraction, "min_fraction", "SkinBox", 0.0, 1.0)
+        _check_number(min_pixels, "min_pixels", "SkinBox", 1, integer=True)
+        self.cr = tuple(cr)
+        self.cb = tuple(cb)
+        self.min_fraction = min_fraction
+        self.min_pixels = min_pixels
+        self._lo = np.array([0, cr[0], cb[0]], np.uint8)
+        self._hi = np.array([255, cr[1], cb[1]], np.uint8)
+
+    def __call__(self, frame: np.ndarray, moving: np.ndarray, box):
+        """The hand's box ``(x, y, w, h)`` inside ``box`` (same pixels as ``frame``), or ``box``.
+
+        ``frame`` is BGR ``(H, W, 3)`` uint8 (a grey frame returns ``box``), ``moving`` the
+        ``(H, W)`` moving mask (255 = moving)."""
+        if box is None or frame.ndim != 3:
+            return box
+        h, w = moving.shape
+        x, y, bw, bh = box
+        x0, y0 = max(int(np.floor(x)), 0), max(int(np.floor(y)), 0)
+        x1, y1 = min(int(np.ceil(x + bw)), w), min(int(np.ceil(y + bh)), h)
+        if x1 <= x0 or y1 <= y0:
+            return box
+        mov = moving[y0:y1, x0:x1]
+        skin = cv2.inRange(cv2.cvtColor(frame[y0:y1, x0:x1], cv2.COLOR_BGR2YCrCb), self._lo, self._hi)
+        hand = cv2.bitwise_and(mov, skin)
+        n = cv2.countNonZero(hand)
+        if n < self.min_pixels or n < self.min_fraction * cv2.countNonZero(mov):
+            return box
+        k, _, stats, _ = cv2.connectedComponentsWithStats(hand, connectivity=8)
+        i = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        sx, sy, sw, sh = (int(v) for v in stats[i, :4])
+        return (x0 + sx, y0 + sy, sw, sh)

@@ -84,3 +84,36 @@ def test_iter_capture_reads_a_video_file_with_its_timestamps(synth_clips):
 def test_iter_capture_refuses_a_capture_that_did_not_open(tmp_path):
     with pytest.raises(ValueError, match="not open"):
         next(iter_capture(cv2.VideoCapture(str(tmp_path / "missing.mkv"))))
+
+
+def _hand_with_sleeve(n=30, size=(160, 120)):
+    """A skin-coloured hand on a blue sleeve that moves with it (not reaching any border, so
+    `ArmCut` cannot tell them apart); returns the frames and the hand's boxes."""
+    w, h = size
+    bg = synth.background(size, seed=3)
+    frames, boxes = [bg.copy()] * 5, [None] * 5
+    for i in range(n):
+        img = bg.copy()
+        x = 40 + min(i, 15) * 2  # moves in, then holds still
+        img[40:100, x + 4:x + 20] = (160, 60, 40)   # the sleeve, below the hand
+        img[20:44, x:x + 24] = (80, 130, 200)        # the hand
+        frames.append(img)
+        boxes.append((x, 20, 24, 24))
+    return frames, boxes
+
+
+def test_the_window_box_covers_the_hand_and_not_the_sleeve_it_moves_with():
+    frames, boxes = _hand_with_sleeve()
+    for config, low, high in ((RecognizerConfig(), 0.8, 1.0), (RecognizerConfig(skin=None), 0.0, 0.5)):
+        obs = _track(frames, HandFinder(config))
+        ious = [box_iou(o.box, b) for o, b in zip(obs[15:], boxes[15:])]
+        assert low <= min(ious) and max(ious) <= high, (config.skin, ious)
+
+
+def test_a_configuration_saved_before_the_skin_setting_keeps_the_whole_tracked_box():
+    old = RecognizerConfig.from_dict({k: v for k, v in RecognizerConfig().to_dict().items() if k != "skin"})
+    assert old.skin is None and HandFinder(old).skin is None
+    new = RecognizerConfig.from_dict(RecognizerConfig().to_dict())
+    assert new.skin == {} and HandFinder(new).skin is not None
+    with pytest.raises(ValueError, match="'skin' field"):
+        RecognizerConfig(skin=[1, 2])

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from handcoach.gestures import ColourEdgeROI, MotionROI, box_iou
+from handcoach.gestures.roi import SkinBox
 
 import synth
 
@@ -98,3 +99,45 @@ def test_box_iou_of_hand_made_boxes():
     assert box_iou((0, 0, 10, 10), (5, 0, 10, 10)) == pytest.approx(50 / 150)
     assert box_iou((0, 0, 10, 10), (20, 20, 5, 5)) == 0.0
     assert box_iou(None, (0, 0, 1, 1)) == 0.0
+
+
+def _hand_and_sleeve():
+    frame = np.full((60, 80, 3), 90, np.uint8)
+    frame[10:30, 20:40] = (80, 130, 200)   # a skin-coloured hand (BGR)
+    frame[30:60, 24:36] = (160, 60, 40)    # its blue sleeve, which moves with it
+    moving = np.zeros((60, 80), np.uint8)
+    moving[10:30, 20:40] = 255
+    moving[30:60, 24:36] = 255
+    return frame, moving
+
+
+def test_skin_box_cuts_a_box_down_to_the_hand_and_drops_the_sleeve():
+    frame, moving = _hand_and_sleeve()
+    assert SkinBox()(frame, moving, (20, 10, 20, 50)) == (20, 10, 20, 20)
+
+
+def test_skin_box_keeps_the_largest_skin_region_of_the_box():
+    frame, moving = _hand_and_sleeve()
+    frame[50:54, 60:64] = (80, 130, 200)   # a small skin-coloured mover in the same box
+    moving[50:54, 60:64] = 255
+    assert SkinBox()(frame, moving, (18, 8, 50, 50)) == (20, 10, 20, 20)
+
+
+def test_skin_box_leaves_the_box_without_enough_skin_or_colour():
+    frame, moving = _hand_and_sleeve()
+    frame[10:30, 20:40] = (40, 40, 40)     # a dark glove: nothing skin-coloured
+    assert SkinBox()(frame, moving, (20, 10, 20, 50)) == (20, 10, 20, 50)
+    frame, moving = _hand_and_sleeve()
+    grey = frame[:, :, 1].copy()
+    assert SkinBox()(grey, moving, (20, 10, 20, 50)) == (20, 10, 20, 50)
+    assert SkinBox(min_fraction=0.9)(frame, moving, (20, 10, 20, 50)) == (20, 10, 20, 50)
+    assert SkinBox()(frame, moving, None) is None
+
+
+def test_skin_box_refuses_a_range_that_is_not_a_low_high_pair():
+    with pytest.raises(ValueError, match="'cr' parameter of SkinBox"):
+        SkinBox(cr=(180, 135))
+    with pytest.raises(ValueError, match="'cb' parameter of SkinBox"):
+        SkinBox(cb=70)
+    with pytest.raises(ValueError, match="'min_fraction'"):
+        SkinBox(min_fraction=2)
