@@ -1,6 +1,11 @@
 """Time per control step of the learners, beside a bare numpy 256-dot in the same run.
 
     .venv/bin/python benchmarks/bench_learners.py [--steps 5000] [--repeat 15]
+    .venv/bin/python benchmarks/bench_learners.py --session [--steps 20000] [--repeat 5]
+
+``--session`` times whole session steps instead (env, teacher, channel and learner, as Table 1
+runs them): cart-pole SARSA(lambda) and cart-pole COACH on the keyboard, ours beside the
+straightforward loop kept as the baseline in ``bench_session_step.py`` (see there).
 
 COACH's target: ``act`` + ``update`` with the 256 cart-pole RBFs <= 20 us per step. Three COACH
 figures: no feedback, a held key (a correction at every step, the worst case), and a 30 %
@@ -62,7 +67,18 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=5000)
     p.add_argument("--repeat", type=int, default=15)
+    p.add_argument("--session", action="store_true",
+                   help="time whole cart-pole session steps, ours against the straightforward loop")
     args = p.parse_args(argv)
+    if args.session:
+        import sys
+        from pathlib import Path
+
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import bench_session_step
+
+        return bench_session_step.main(["--steps", str(max(args.steps, 1000)),
+                                        "--repeat", str(min(args.repeat, 5))])
     n, repeat = args.steps, args.repeat
     obs = states(n)
     rbf = cartpole_features()

@@ -10,7 +10,8 @@ Two cases, each a whole control step of a session (learner, env, teacher, channe
 "straightforward" is the code before the speed work, kept here as the baseline: the learner's
 old `act`/`update` (numpy `greedy`, validation of every action, a fresh array for alpha delta e),
 the env stepped through Gymnasium's ``TimeLimit``/``OrderEnforcing`` wrappers, the old
-cart-pole ``step`` and the LQR teacher's ``np.clip``. "ours" is `handcoach.learning.loop.run_episode`
+cart-pole ``step`` and the LQR teacher's ``np.clip``. Both share the RBF features (already
+separable, 4 x 5 exponentials for 625 features) and the teacher and channel code. "ours" is `handcoach.learning.loop.run_episode`
 with the package's classes. Both run the same seeded episodes, and the script checks that they
 take exactly the same steps and feedback (the speed work changes no result). Figures are thread
 CPU time per control step, the best of ``--repeat`` interleaved repeats (least disturbed by
@@ -26,6 +27,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium.wrappers import OrderEnforcing, TimeLimit
+from scipy.linalg.blas import ddot as _ddot
 
 import handcoach.sims as sims
 from handcoach.learning import COACH, SARSALambda, cartpole_features
@@ -124,7 +126,20 @@ class StraightSARSA(SARSALambda):
 
 
 class StraightCOACH(COACH):
-    """COACH computing its features through the checking ``RBFFeatures.__call__``."""
+    """COACH computing its features through the checking ``RBFFeatures.__call__``, clipping its
+    action in a loop over the action dimensions."""
+
+    def act(self, obs):
+        f = self._features(obs)
+        p = [_ddot(self.w_[0], f)] if self.action_dim == 1 else (self.w_ @ f).tolist()
+        for i, (lo, hi) in enumerate(zip(self._low_list, self._high_list)):
+            if p[i] < lo:
+                p[i] = lo
+            elif p[i] > hi:
+                p[i] = hi
+        a = np.array(p)
+        self._last_action = a
+        return a
 
     def _features(self, obs):
         x = np.asarray(obs, dtype=np.float64)

@@ -145,7 +145,13 @@ class COACH(LearnerBase):
     def act(self, obs) -> np.ndarray:
         """The action for ``obs``: ``clip(w . f(obs))`` to the action range (eq. 1)."""
         f = self._features(obs)
-        p = [_ddot(self.w_[0], f)] if self.action_dim == 1 else (self.w_ @ f).tolist()
+        if self.action_dim == 1:  # both envs: one scalar, clipped without a loop
+            v = _ddot(self.w_[0], f)
+            lo, hi = self._low_list[0], self._high_list[0]
+            a = np.array([lo if v < lo else hi if v > hi else v])
+            self._last_action = a
+            return a
+        p = (self.w_ @ f).tolist()
         for i, (lo, hi) in enumerate(zip(self._low_list, self._high_list)):
             if p[i] < lo:
                 p[i] = lo

@@ -26,6 +26,7 @@ two threads at once (each learner builds its own).
 from __future__ import annotations
 
 import math
+from operator import le as _le
 from typing import Sequence
 
 import numpy as np
@@ -198,10 +199,8 @@ class RBFFeatures:
         # when the state is far off the grid (a dimension's memberships could underflow), not
         # finite, or the grid is ragged does it take the shifted, clipped path of `memberships`.
         if not self._ragged:
-            for v, lo, hi in zip(x.tolist(), self._lo_fast, self._hi_fast):
-                if not lo <= v <= hi:  # also False for NaN
-                    break
-            else:
+            v = x.tolist()
+            if all(map(_le, self._lo_fast, v)) and all(map(_le, v, self._hi_fast)):  # NaN: False
                 buf = self._buf
                 if self._shift:
                     x = x - self._mids
