@@ -146,6 +146,8 @@ class CameraStudio:
         Gets every frame shown, at its time (the teacher video).
     scene, effects : bool
         The stream's room and camera effects (False: a plain wall, a perfect camera).
+    vocabulary : sequence of str, optional
+        The gestures the recogniser reads (`GestureRecognizer`'s; None: all the model knows).
 
     Attributes
     ----------
@@ -157,7 +159,7 @@ class CameraStudio:
 
     def __init__(self, model, dt: float, subject: int = 0, seed: int = 0, size=(320, 240),
                  fps: float = 30.0, timing: GestureTiming | None = None, recorder=None,
-                 scene: bool = True, effects: bool = True):
+                 scene: bool = True, effects: bool = True, vocabulary=None):
         from handcoach.datasets import GestureStream
         from handcoach.gestures.pipeline import GestureRecognizer
 
@@ -174,7 +176,7 @@ class CameraStudio:
         self.stream = GestureStream(seed=stream_seed, size=tuple(size), fps=self.fps,
                                     appearance=subject_appearance(self.subject), scene=scene,
                                     effects=effects)
-        self.recognizer = GestureRecognizer(model)
+        self.recognizer = GestureRecognizer(model, vocabulary=vocabulary)
         self.recorder = recorder
         self._intent = self.timing.idle
         self._latched = None   # a feedback gesture decided on and not yet shown

@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 
 from handcoach.gestures.roi import _check_number
 
-__all__ = ["GestureEvent", "HoldDecoder", "TrackHolds", "GESTURE_TO_FEEDBACK"]
+__all__ = ["GestureEvent", "HoldDecoder", "TrackHolds", "GESTURE_TO_FEEDBACK", "gestures_for"]
 
 GESTURE_TO_FEEDBACK: dict[str, tuple[str, int] | None] = {
     "positive": ("correction", +1),
@@ -31,6 +31,25 @@ GESTURE_TO_FEEDBACK: dict[str, tuple[str, int] | None] = {
     "neutral": None,
 }
 """What a held gesture means on the feedback bus: ``(kind, value)``, or None for no feedback."""
+
+
+def gestures_for(listens_to: str | None) -> tuple[str, ...] | None:
+    """The gestures a learner that learns from ``listens_to`` feedback can be taught with.
+
+    ``"correction"`` -> positive, negative and neutral; ``"evaluation"`` -> reward, punishment
+    and neutral; None (or a learner that takes no feedback) -> None, every gesture.
+
+    >>> gestures_for("correction")
+    ('positive', 'negative', 'neutral')
+    """
+    if listens_to is None:
+        return None
+    kinds = {v[0] for v in GESTURE_TO_FEEDBACK.values() if v is not None}
+    if listens_to not in kinds:
+        raise ValueError(
+            f"A learner listens to one of {sorted(kinds)} or None. Got {listens_to!r} instead."
+        )
+    return tuple(g for g, v in GESTURE_TO_FEEDBACK.items() if v is None or v[0] == listens_to)
 
 
 @dataclass(frozen=True)

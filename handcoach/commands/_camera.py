@@ -31,7 +31,24 @@ def camera_studio(config, model_path, recorder=None, size=(320, 240), fps: float
     model = load_model(Path(model_path))
     subject = config.subject if config.subject is not None else 0
     return CameraStudio(model, dt=env_dt(config), subject=subject, seed=config.seed,
-                        size=size, fps=fps, recorder=recorder)
+                        size=size, fps=fps, recorder=recorder,
+                        vocabulary=learner_vocabulary(config.learner))
+
+
+def learner_vocabulary(learner: str):
+    """The gestures a session teaching ``learner`` reads: those of the feedback it learns from
+    (`handcoach.gestures.gestures_for`), so that a correction is never lost to being read as an
+    evaluation gesture nobody shows, and the other way round."""
+    import importlib
+
+    from handcoach.gestures import gestures_for
+    from handcoach.learning.base import LEARNERS
+
+    if learner not in LEARNERS:
+        raise ValueError(f"Unknown learner {learner!r}; expected one of {sorted(LEARNERS)}.")
+    module, cls = LEARNERS[learner].split(":")
+    klass = getattr(importlib.import_module(f"handcoach.learning.{module}"), cls)
+    return gestures_for(klass.listens_to)
 
 
 def describe_costs(studio) -> str:

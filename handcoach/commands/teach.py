@@ -219,6 +219,7 @@ def run_frames_session(config, frames, model, out_dir, *, total=None, progress=T
     """
     from tqdm.auto import tqdm
 
+    from handcoach.commands._camera import learner_vocabulary
     from handcoach.gestures import GestureRecognizer
     from handcoach.gestures.frames import FramesEnded
     from handcoach.gestures.session_source import GestureSource
@@ -229,7 +230,8 @@ def run_frames_session(config, frames, model, out_dir, *, total=None, progress=T
 
     def source_factory(cfg, bus, learner):
         dt = float(holder["env"].unwrapped.dt)
-        holder["source"] = GestureSource(frames, GestureRecognizer(model), bus, dt, progress=holder.get("bar"))
+        recognizer = GestureRecognizer(model, vocabulary=learner_vocabulary(cfg.learner))
+        holder["source"] = GestureSource(frames, recognizer, bus, dt, progress=holder.get("bar"))
         return holder["source"]
 
     session = Session(config, out_dir, source_factory=source_factory,
