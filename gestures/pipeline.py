@@ -340,6 +340,13 @@ class GestureRecognizer:
     model : GestureModel
         From `train_model` or `load_model`: the configuration, the fitted `LBPTransformer`
         and the fitted `GestureSVMs`.
+    vocabulary : sequence of str or None, default=None
+        The gestures to recognise (None: every gesture the model knows). A window is read as
+        the best-scoring gesture *of these* (or none when it scores below the threshold): when
+        the learner takes corrections only, a hand showing "positive" whose "reward" score is
+        higher still reads "positive" — the person teaching it uses no evaluation gestures, so
+        mistaking one for them would only lose the correction (`gestures_for` gives the
+        vocabulary of a learner's feedback kind).
 
     Examples
     --------
@@ -349,7 +356,7 @@ class GestureRecognizer:
     ...         print(ev.t, ev.gesture, ev.score)
     """
 
-    def __init__(self, model):
+    def __init__(self, model, vocabulary=None):
         for attr in ("config", "descriptor", "classifier"):
             if not hasattr(model, attr):
                 raise TypeError(
@@ -363,6 +370,18 @@ class GestureRecognizer:
         self._descriptor = model.descriptor
         self._classifier = model.classifier
         self._gestures = [str(g) for g in model.classifier.gestures_]
+        self.vocabulary = None
+        self._mask = None  # -inf on the scores of gestures outside the vocabulary
+        if vocabulary is not None:
+            vocabulary = [str(g) for g in vocabulary]
+            unknown = sorted(set(vocabulary) - set(self._gestures))
+            if unknown or not vocabulary:
+                raise ValueError(
+                    f"The 'vocabulary' of GestureRecognizer must be gestures the model knows "
+                    f"({self._gestures}). Got {vocabulary!r} instead."
+                )
+            self.vocabulary = tuple(g for g in self._gestures if g in vocabulary)
+            self._mask = np.array([0.0 if g in vocabulary else -np.inf for g in self._gestures])
         self._threshold = float(model.classifier.threshold)
         self._reuse = float(model.config.reuse_tolerance)
         self.last: FrameResult | None = None
@@ -386,6 +405,8 @@ class GestureRecognizer:
         """Label, best score and all gesture scores of one normalised window."""
         f = self._descriptor.describe(window)
         s = self._classifier.scores(f[None, :])[0]
+        if self._mask is not None:
+            s = s + self._mask
         i = int(np.argmax(s))
         label = self._gestures[i] if s[i] >= self._threshold else self._classifier.none_label
         return label, float(s[i]), s
