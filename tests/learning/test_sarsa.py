@@ -145,3 +145,20 @@ def test_learns_cartpole_from_the_reward_where_the_old_defaults_did_not():
                                                   q_init=0.0, features=cartpole_features()))
     assert np.median(new[20:]) > 150
     assert np.median(old[20:]) < 60
+
+
+def test_choice_breaks_ties_like_numpy_greedy_with_the_same_draws():
+    # The scalar choice must pick what base.greedy picks and consume the same random numbers.
+    from handcoach.learning.base import greedy
+
+    levels = [[-1.0], [-0.5], [0.0], [0.5], [1.0]]
+    learner = SARSALambda(RBFFeatures([[0.0, 1.0]], 1.0), 0.02, levels, epsilon=0.0, seed=3)
+    f = np.array([0.5, 0.5])
+    rng = np.random.default_rng(3)
+    for w0 in ([1, 2, 2, 0, 2], [0, 0, 0, 0, 0], [5, 1, 1, 1, 1], [1, 1, 1, 1, 7]):
+        learner.w_[:] = np.array(w0, dtype=float)[:, None]
+        rng.random()  # the exploration draw (epsilon 0: never explores)
+        expected = greedy(learner.w_ @ f, rng)
+        i, q = learner._choose(f)
+        assert (i, q) == (expected, float(w0[expected]))
+    assert learner.rng_.random() == rng.random()
