@@ -210,16 +210,17 @@ class HandFinder:
         e = self.edges(small, freeze)
         self._moving = cv2.bitwise_or(self.motion.foreground, e.mask)
         boxes = [c.box for c in m.candidates]
-        if self.skin is not None:
+        if self.skin is not None and (boxes or self.tracks):
             # the Kalman filter follows the hand, not the arm or mover it is joined to
-            boxes = [self.skin(small, self.motion.foreground, b) for b in boxes]
+            self.skin.prepare(small, self.motion.foreground)
+            boxes = [self.skin.cut(b) for b in boxes]
         self._associate(boxes, t)
         tracks = []
         for tr in self.tracks:
             box = tr.box
             if box is not None:
                 if self.skin is not None:
-                    box = self.skin(small, self.motion.foreground, box)  # the filtered box too
+                    box = self.skin.cut(box)  # the filtered box too
                 full = self._to_frame(box)
                 win = self.window(full)
                 if win is not None:

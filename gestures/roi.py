@@ -380,7 +380,7 @@ class SkinBox:
     thing behind that touches it. Measured on held-out renders (issue 5), the tracked box
     covered a median 95 % of the annotated hand box but only half of the box was hand. Skin
     chroma (YCrCb, independent of brightness over the usual skin tones) inside the moving mask
-    picks the hand out of those; its largest 8-connected component is the new box.
+    picks the hand out of those; the box of its largest connected region is the new box.
 
     Parameters
     ----------
@@ -420,27 +420,43 @@ class SkinBox:
         self.min_pixels = min_pixels
         self._lo = np.array([0, cr[0], cb[0]], np.uint8)
         self._hi = np.array([255, cr[1], cb[1]], np.uint8)
+        self._hand = None  # skin-coloured moving pixels of the prepared frame
+        self._moving = None
 
-    def __call__(self, frame: np.ndarray, moving: np.ndarray, box):
-        """The hand's box ``(x, y, w, h)`` inside ``box`` (same pixels as ``frame``), or ``box``.
+    def prepare(self, frame: np.ndarray, moving: np.ndarray) -> None:
+        """Find the skin-coloured moving pixels of one frame, for the `cut` calls that follow.
 
-        ``frame`` is BGR ``(H, W, 3)`` uint8 (a grey frame returns ``box``), ``moving`` the
-        ``(H, W)`` moving mask (255 = moving)."""
-        if box is None or frame.ndim != 3:
+        ``frame`` is BGR ``(H, W, 3)`` uint8 (a grey frame: no colour, `cut` keeps the boxes),
+        ``moving`` the ``(H, W)`` moving mask (255 = moving)."""
+        self._moving = moving
+        if frame.ndim != 3:
+            self._hand = None
+            return
+        skin = cv2.inRange(cv2.cvtColor(frame, cv2.COLOR_BGR2YCrCb), self._lo, self._hi)
+        self._hand = cv2.bitwise_and(moving, skin)
+
+    def cut(self, box):
+        """The hand's box ``(x, y, w, h)`` inside ``box`` on the `prepare`-d frame, or ``box``."""
+        if box is None or self._hand is None:
             return box
-        h, w = moving.shape
+        h, w = self._hand.shape
         x, y, bw, bh = box
         x0, y0 = max(int(np.floor(x)), 0), max(int(np.floor(y)), 0)
         x1, y1 = min(int(np.ceil(x + bw)), w), min(int(np.ceil(y + bh)), h)
         if x1 <= x0 or y1 <= y0:
             return box
-        mov = moving[y0:y1, x0:x1]
-        skin = cv2.inRange(cv2.cvtColor(frame[y0:y1, x0:x1], cv2.COLOR_BGR2YCrCb), self._lo, self._hi)
-        hand = cv2.bitwise_and(mov, skin)
+        hand = self._hand[y0:y1, x0:x1]
         n = cv2.countNonZero(hand)
-        if n < self.min_pixels or n < self.min_fraction * cv2.countNonZero(mov):
+        if n < self.min_pixels or n < self.min_fraction * cv2.countNonZero(self._moving[y0:y1, x0:x1]):
             return box
-        k, _, stats, _ = cv2.connectedComponentsWithStats(hand, connectivity=8)
-        i = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-        sx, sy, sw, sh = (int(v) for v in stats[i, :4])
+        # outer contours rather than connectedComponentsWithStats: a third of the time, and the
+        # same boxes on the held-out renders (the area of the outline ranks the regions)
+        outlines, _ = cv2.findContours(hand, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        largest = max(outlines, key=lambda c: (cv2.contourArea(c), len(c)))
+        sx, sy, sw, sh = cv2.boundingRect(largest)
         return (x0 + sx, y0 + sy, sw, sh)
+
+    def __call__(self, frame: np.ndarray, moving: np.ndarray, box):
+        """`prepare` then `cut`: the hand's box inside ``box`` (same pixels as ``frame``)."""
+        self.prepare(frame, moving)
+        return self.cut(box)
