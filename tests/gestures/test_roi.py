@@ -141,3 +141,16 @@ def test_skin_box_refuses_a_range_that_is_not_a_low_high_pair():
         SkinBox(cb=70)
     with pytest.raises(ValueError, match="'min_fraction'"):
         SkinBox(min_fraction=2)
+
+
+def test_skin_box_prepares_a_frame_once_for_the_boxes_of_all_its_tracks():
+    frame, moving = _hand_and_sleeve()
+    frame[2:8, 60:70] = (80, 130, 200)     # a second skin-coloured mover
+    moving[2:8, 60:70] = 255
+    sb = SkinBox()
+    assert sb.cut((20, 10, 20, 50)) == (20, 10, 20, 50)   # nothing prepared yet: kept
+    sb.prepare(frame, moving)
+    assert sb.cut((20, 10, 20, 50)) == (20, 10, 20, 20)
+    assert sb.cut((55, 0, 20, 12)) == (60, 2, 10, 6)
+    sb.prepare(frame[:, :, 0].copy(), moving)               # a grey frame: boxes kept
+    assert sb.cut((20, 10, 20, 50)) == (20, 10, 20, 50)
