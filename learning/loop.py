@@ -221,6 +221,14 @@ def run_episode(env, learner, bus: FeedbackBus, source, *, episode: int, env_see
         env_step, time_limit, limiters = direct
     if type(source) is NoSource:
         src_step = _no_step
+    if type(bus) is FeedbackBus:
+        # Most steps have nothing queued: look at the queue before taking its lock. A source
+        # publishes synchronously in src_step, so nothing of this step is missed; an event a
+        # thread queues meanwhile is taken at the next step, as if it had come a moment later.
+        heap, take_locked = bus._heap, bus.take
+
+        def take(until):
+            return take_locked(until) if heap else ()
     ret = 0.0
     n_fb = n_pos = n_neg = 0
     k = 0

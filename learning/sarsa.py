@@ -43,8 +43,9 @@ Defaults (``defaults_for(env)``, used by ``make_learner``):
   (a 50-episode mean) within 200 episodes. The curves stay jumpy: a run at 5,000 can drop to
   a few hundred steps and climb back (linear SARSA's known chattering; the near-upright
   actions' values differ by hundredths), so the strict "band" EC rarely settles. A run that
-  learns is expensive: 0.25-1.3 M steps, 25-135 s of CPU (~0.1 ms a step, a third of it the
-  env), against ~2.5 s for the old defaults that never left ~50 steps.
+  learns is expensive: 0.25-1.3 M steps, ~55 us of CPU a step on the shared 2-core machine
+  (~0.08 ms before the speed work of `benchmarks/bench_session_step.py`; a quarter of it the
+  env), against ~2.5 s a run for the old defaults that never left ~50 steps.
 """
 from __future__ import annotations
 

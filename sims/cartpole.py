@@ -109,6 +109,7 @@ class CartPoleEnv(gym.Env):
 
         self._renderer: mujoco.Renderer | None = None
         self._clipped_steps = 0
+        self._views_of = None  # the MjData that _qpos, _qvel view (bound at the first step)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -128,10 +129,12 @@ class CartPoleEnv(gym.Env):
         if clipped:
             self._clipped_steps += 1
         data = self.data
+        if data is not self._views_of:  # views of qpos/qvel: cheaper than the properties
+            self._views_of, self._qpos, self._qvel = data, data.qpos, data.qvel
         data.ctrl[0] = u
         _mj_step(self.model, data, self._n_substeps)
-        x, theta = data.qpos.tolist()
-        x_dot, theta_dot = data.qvel.tolist()
+        x, theta = self._qpos.tolist()
+        x_dot, theta_dot = self._qvel.tolist()
         terminated = x < -X_THRESHOLD or x > X_THRESHOLD or abs(theta) > self._fail_angle
         info = {"clipped": clipped, "clipped_steps": self._clipped_steps, "force_n": MAX_FORCE * u}
         return np.array((x, x_dot, theta, theta_dot)), 1.0, terminated, False, info

@@ -198,7 +198,9 @@ class DribbleEnv(gym.Env):
         self._v = v / 1000.0
         pushes = self._walk()
 
-        rho_mm = 1000.0 * self._rho()
+        ball_x = float(self.data.qpos[0])
+        rho = ball_x - self._x                                           # = self._rho()
+        rho_mm = 1000.0 * rho
         if rho_mm <= self.rho_max_mm:                                    # eq. (8)
             terms = {"possession": 100.0, "distance": 0.0, "speed": v}
         else:
@@ -214,13 +216,13 @@ class DribbleEnv(gym.Env):
             "rho_mm": rho_mm,
             "pushes": pushes,
             "robot_x_m": self._x,
-            "ball_x_m": float(self.data.qpos[0]),
+            "ball_x_m": ball_x,
             "clipped": clipped,
             "clipped_steps": self._clipped_steps,
             "episode_return": self._return,
             "mean_reward_per_step": self._return / self._steps,
         }
-        return self._obs(), reward, terminated, False, info
+        return np.array((min(max(rho, 0.0), RHO_OBS_MAX),)), reward, terminated, False, info
 
     def _walk(self) -> int:
         """Advance the gait and the ball by one control period; return the number of pushes."""
