@@ -109,7 +109,7 @@ class CartPoleEnv(gym.Env):
 
         self._renderer: mujoco.Renderer | None = None
         self._clipped_steps = 0
-        self._views_of = None  # the MjData that _qpos, _qvel view (bound at the first step)
+        self._views_of = None  # the MjData that _ctrl, _qpos, _qvel view (bound at the first step)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -129,9 +129,9 @@ class CartPoleEnv(gym.Env):
         if clipped:
             self._clipped_steps += 1
         data = self.data
-        if data is not self._views_of:  # views of qpos/qvel: cheaper than the properties
-            self._views_of, self._qpos, self._qvel = data, data.qpos, data.qvel
-        data.ctrl[0] = u
+        if data is not self._views_of:  # views of ctrl/qpos/qvel: cheaper than the properties
+            self._views_of, self._ctrl, self._qpos, self._qvel = data, data.ctrl, data.qpos, data.qvel
+        self._ctrl[0] = u
         _mj_step(self.model, data, self._n_substeps)
         x, theta = self._qpos.tolist()
         x_dot, theta_dot = self._qvel.tolist()
