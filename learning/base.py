@@ -433,6 +433,17 @@ def greedy(values: np.ndarray, rng: np.random.Generator) -> int:
     return int(best[0]) if best.size == 1 else int(best[rng.integers(best.size)])
 
 
+def greedy_scalar(values: np.ndarray, rng: np.random.Generator) -> int:
+    """`greedy` for a handful of values, without numpy calls: the same level and the same
+    random draw (a tie draws ``rng.integers(n_ties)`` as `greedy` does)."""
+    v = values.tolist()
+    top = max(v)
+    if v.count(top) == 1:
+        return v.index(top)
+    best = [k for k, x in enumerate(v) if x == top]
+    return best[int(rng.integers(len(best)))]
+
+
 def make_rng(seed) -> np.random.Generator:
     """A Generator from an int, a SeedSequence, or a Generator (used as is)."""
     if isinstance(seed, np.random.Generator):

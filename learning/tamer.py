@@ -33,7 +33,7 @@ import numpy as np
 
 from .base import (
     LearnerBase, RandomLearnerMixin, check_action, check_actions, check_positive,
-    env_discrete_actions, greedy, make_rng, nearest_level,
+    env_discrete_actions, greedy_scalar, make_rng, nearest_level,
 )
 from .credit import CreditAssigner, _check_delay
 from .features import RBFFeatures
@@ -71,6 +71,7 @@ class TAMER(RandomLearnerMixin, LearnerBase):
         self.features = features
         self.dt = check_positive(dt, "dt", "TAMER")
         self.actions = check_actions(actions, "TAMER")
+        self._levels = [row.tolist() for row in self.actions]
         self.alpha = check_positive(alpha, "alpha", "TAMER")
         self.delay = _check_delay(delay, "TAMER")
         self.seed = seed
@@ -109,7 +110,7 @@ class TAMER(RandomLearnerMixin, LearnerBase):
 
     def act(self, obs) -> np.ndarray:
         """The continuous action of the level with the highest predicted evaluation."""
-        i = greedy(self.values(obs), self.rng_)
+        i = greedy_scalar(self.values(obs), self.rng_)
         self._last_i = i
         return self.actions[i].copy()
 
@@ -122,7 +123,7 @@ class TAMER(RandomLearnerMixin, LearnerBase):
         if a.size != self.action_dim or not math.isfinite(float(a.sum())):
             check_action(action, self.action_dim, "TAMER")
         i = self._last_i
-        if i is None or not np.array_equal(self.actions[i], a):
+        if i is None or a.tolist() != self._levels[i]:  # lists: np.array_equal costs ~5 us
             i = nearest_level(self.actions, a)
         self.credit_.record(t, f, tag=i)
         for fb in feedback:

@@ -103,3 +103,12 @@ def test_save_load_keeps_weights_and_random_state(tmp_path):
     from handcoach.learning import COACH
     with pytest.raises(LearnerFileError, match="not a COACH"):
         COACH.load(tmp_path / "t")
+
+
+def test_scalar_greedy_picks_and_draws_as_numpy_greedy():
+    from handcoach.learning.base import greedy, greedy_scalar
+
+    values = np.random.default_rng(0).integers(0, 3, size=(300, 5)).astype(float)  # many ties
+    a, b = np.random.default_rng(9), np.random.default_rng(9)
+    assert [greedy_scalar(v, a) for v in values] == [greedy(v, b) for v in values]
+    assert a.random() == b.random()  # the same draws consumed
