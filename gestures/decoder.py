@@ -13,7 +13,11 @@ decisions, fewer false alarms) keeps the detection rate — measured on held-out
 same SVMs, C=0.03, threshold -0.25, on the tracker windows of 10 clips of other rooms and
 subjects): one decoder on the best track per frame, k=8: 55.5 % detected, 8.4 false
 alarms/min; one per track, k=8: 67.1 %, 11.4/min; k=4 on the best track (before): 67.1 %,
-23.6/min.
+23.6/min. What decides k, though, is teaching: the camera channel shows a correction for as
+little as 6 frames (a quick key press), which k=8 never confirms; with models whose "none"
+threshold was chosen for k=4 (`train-gestures --k 4`, events), COACH learned cart-pole through
+the camera channel for subjects 0 and 1 within 40 episodes, and in none of 4 runs at k=8. So
+``RecognizerConfig`` defaults to k=4.
 """
 from __future__ import annotations
 

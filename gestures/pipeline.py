@@ -51,8 +51,11 @@ class RecognizerConfig:
     """Keyword parameters of `ColourEdgeROI`."""
     tracker: dict = field(default_factory=dict)
     """Keyword parameters of `HandTracker`."""
-    decoder: dict = field(default_factory=lambda: {"k": 8, "release": 3})
-    """Keyword parameters of `HoldDecoder` (k = 8 frames: measured, see `TrackHolds`)."""
+    decoder: dict = field(default_factory=lambda: {"k": 4, "release": 3})
+    """Keyword parameters of `HoldDecoder`. k = 4 frames (0.13 s at 30 fps), chosen by what a
+    learner makes of it: through the camera channel, whose shortest pose is 6 frames, COACH
+    learned cart-pole (subjects 0 and 1, 40 episodes) with k = 4 and in no run with k = 8,
+    though k = 8 had fewer false alarms on held-out clips (see `handcoach.gestures.decoder`)."""
     per_track_holds: bool = True
     """One hold decoder per track (`TrackHolds`); False: one decoder fed the best-scoring
     track's label on each frame (models written before this setting existed)."""
