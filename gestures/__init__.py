@@ -1,7 +1,8 @@
 """handcoach.gestures: frames -> gesture events (ROI, Kalman tracking, LBP, SVMs, decoder).
 
-Stages (each usable alone): `MotionROI`, `ColourEdgeROI` (roi), `HandTracker` (tracking),
-`LBPTransformer` (descriptor), `GestureSVMs` (classifier), `HoldDecoder` and `TrackHolds` (decoder).
+Stages (each usable alone): `MotionROI`, `ColourEdgeROI`, `SkinBox` (roi), `HandTracker`
+(tracking), `LBPTransformer` (descriptor), `GestureSVMs` (classifier), `HoldDecoder` and
+`TrackHolds` (decoder).
 `HandFinder` and `GestureRecognizer` (pipeline) compose them; `GestureFeedbackPublisher`
 puts what the recogniser sees on a `handcoach.learning.feedback.FeedbackBus`.
 `record_clip` (recording) and `Annotator` (annotate) make annotated clips of a person's own
@@ -19,7 +20,7 @@ from .pipeline import FrameResult, GestureRecognizer, HandFinder, HandObservatio
 from .publisher import GestureFeedbackPublisher
 from .recording import (Prompt, ScheduleConfig, open_camera, phase_at, prompt_schedule,
                         record_clip)
-from .roi import ColourEdgeROI, MotionROI, RoiResult, box_iou
+from .roi import ColourEdgeROI, MotionROI, RoiResult, SkinBox, box_iou
 from .tracking import HandTracker
 from .train import TrainConfig, collect_windows, train_model
 
@@ -40,6 +41,7 @@ __all__ = [
     "parse_keys",
     "MotionROI",
     "ColourEdgeROI",
+    "SkinBox",
     "RoiResult",
     "box_iou",
     "HandTracker",

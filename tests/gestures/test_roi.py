@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
 
-from handcoach.gestures import ColourEdgeROI, MotionROI, box_iou
-from handcoach.gestures.roi import SkinBox
+from handcoach.gestures import ColourEdgeROI, MotionROI, SkinBox, box_iou
 
 import synth
 
