@@ -128,8 +128,9 @@ class Design:
     """Root of every session's seed."""
     population_seed: int = 0
     """Seed of the simulated subject population."""
-    plot_every: int = 25
-    """Each session redraws its curve.png every this many episodes (and at its end)."""
+    plot_every: int = 0
+    """Each session redraws its curve.png every this many episodes and at its end (0: only at
+    its end — a redraw costs 0.17 CPU-s, minutes over a paper-scale table)."""
 
     def __post_init__(self):
         for f in fields(self):
@@ -151,7 +152,7 @@ class Design:
                 ok = value is None or (isinstance(value, int) and not isinstance(value, bool) and value >= 1)
                 expected = "None or an int >= 1"
             else:
-                low = 0 if f.name.endswith(("subjects", "runs")) or "seed" in f.name else 1
+                low = 0 if f.name.endswith(("subjects", "runs")) or "seed" in f.name or f.name == "plot_every" else 1
                 ok = isinstance(value, int) and not isinstance(value, bool) and value >= low
                 expected = f"an int >= {low}"
             if not ok:

@@ -138,7 +138,10 @@ def _run_one(key: str, config: dict, folder: str, channel: dict | None) -> dict:
         factory = ChannelSpec(**channel).build(cfg) if channel else None
         status = session_status(folder, cfg)
         if status != "done":
-            run_session(cfg, folder, channel_factory=factory, resume=status == "partial", progress=False)
+            # not fsynced per episode: an experiment's unit of loss is the session (a killed
+            # worker loses nothing written), and the syncs cost minutes over a table
+            run_session(cfg, folder, channel_factory=factory, resume=status == "partial", progress=False,
+                        durable=False)
         return {"key": key, "ok": True, "wall_s": time.perf_counter() - t0,
                 "cpu_s": time.thread_time() - c0, "status": status}
     except Exception as exc:  # reported with its folder; the other sessions go on

@@ -111,7 +111,7 @@ class SessionConfig:
     """How long feedback given after an episode's last step still counts (<= reset_pause_s):
     a person reacting to the fall they just saw. 0 (default): the reset cuts the reaction off."""
     plot_every: int = 5
-    """Redraw ``curve.png`` every this many episodes (and at the end)."""
+    """Redraw ``curve.png`` every this many episodes (and at the end; 0: only at the end)."""
 
     def __post_init__(self):
         def bad(name, expected):
@@ -151,8 +151,8 @@ class SessionConfig:
             raise bad("reset_pause_s", "a number of seconds >= 0")
         if not (isinstance(self.after_end_s, (int, float)) and 0 <= self.after_end_s <= self.reset_pause_s):
             raise bad("after_end_s", f"a number of seconds in [0, reset_pause_s = {self.reset_pause_s}]")
-        if isinstance(self.plot_every, bool) or not isinstance(self.plot_every, int) or self.plot_every < 1:
-            raise bad("plot_every", "an int >= 1")
+        if isinstance(self.plot_every, bool) or not isinstance(self.plot_every, int) or self.plot_every < 0:
+            raise bad("plot_every", "an int >= 0 (0: only at the end)")
 
     @property
     def env_id(self) -> str:
@@ -242,7 +242,8 @@ class Session:
     def __init__(self, config: SessionConfig, out_dir, *, channel_factory: ChannelFactory | None = None,
                  source_factory: SourceFactory | None = None,
                  env_factory: Callable[[SessionConfig], object] | None = None,
-                 learner_factory: Callable[[SessionConfig, object], object] | None = None):
+                 learner_factory: Callable[[SessionConfig, object], object] | None = None,
+                 durable: bool = True):
         if not isinstance(config, SessionConfig):
             raise TypeError(f"config must be a SessionConfig. Got {type(config).__name__} instead.")
         if config.channel == "camera" and channel_factory is None and source_factory is None:
@@ -256,7 +257,7 @@ class Session:
                 "only 'teacher' (the simulated teacher) is built in."
             )
         self.config = config
-        self.folder = SessionFolder(out_dir)
+        self.folder = SessionFolder(out_dir, durable=durable)
         self.channel_factory = channel_factory
         self.source_factory = source_factory
         self.env_factory = env_factory or _make_env
@@ -345,7 +346,7 @@ class Session:
                         if bar is not None:
                             bar.set_postfix_str(f"{perf}={row[perf]:.4g} steps={row['steps']}")
                             bar.update(1)
-                        if episode % cfg.plot_every == 0:
+                        if cfg.plot_every and episode % cfg.plot_every == 0:
                             folder.plot(cfg, [r[perf] for r in rows])
             finally:
                 if bar is not None:
@@ -396,10 +397,11 @@ def _make_env(cfg: SessionConfig):
 def run_session(config: SessionConfig, out_dir, channel_factory: ChannelFactory | None = None,
                 resume: bool = False, *, progress: bool = True,
                 source_factory: SourceFactory | None = None,
-                stop_after: int | None = None) -> SessionResult:
-    """Run a session into ``out_dir`` (see :class:`Session`); ``resume`` continues one."""
+                stop_after: int | None = None, durable: bool = True) -> SessionResult:
+    """Run a session into ``out_dir`` (see :class:`Session`); ``resume`` continues one.
+    ``durable=False``: episodes are not fsynced (see `SessionFolder`)."""
     return Session(config, out_dir, channel_factory=channel_factory,
-                   source_factory=source_factory).run(resume=resume, progress=progress,
+                   source_factory=source_factory, durable=durable).run(resume=resume, progress=progress,
                                                       stop_after=stop_after)
 
 

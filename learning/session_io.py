@@ -63,12 +63,13 @@ def _versions() -> dict:
     return out
 
 
-def _write_atomic(path: Path, text: str) -> None:
+def _write_atomic(path: Path, text: str, sync: bool = True) -> None:
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", encoding="utf-8") as fh:
         fh.write(text)
         fh.flush()
-        os.fsync(fh.fileno())
+        if sync:
+            os.fsync(fh.fileno())
     os.replace(tmp, path)
 
 
@@ -96,8 +97,9 @@ class ResumeState:
 class EventLog:
     """events.jsonl, appended as feedback is taken; flushed per episode and as it fills."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, durable: bool = True):
         self._fh = open(path, "a", encoding="utf-8", buffering=1 << 16)
+        self._durable = durable
 
     def write(self, episode: int, step: int, taken) -> None:
         fh = self._fh
@@ -110,7 +112,8 @@ class EventLog:
 
     def flush(self) -> None:
         self._fh.flush()
-        os.fsync(self._fh.fileno())
+        if self._durable:
+            os.fsync(self._fh.fileno())
 
     def close(self) -> None:
         self._fh.close()
@@ -119,8 +122,13 @@ class EventLog:
 class SessionFolder:
     """The files of one session (see the module docstring)."""
 
-    def __init__(self, path):
+    def __init__(self, path, durable: bool = True):
         self.path = Path(path)
+        # durable: every episode's files reach the disk (fsync) before the next episode starts,
+        # so even a power cut loses at most the episode in flight. False (experiments, whose
+        # unit of loss is the session): written and flushed to the OS, which a killed process
+        # does not lose; only a machine crash could.
+        self.durable = durable
         self.config_path = self.path / "config.json"
         self.events_path = self.path / "events.jsonl"
         self.episodes_path = self.path / "episodes.csv"
@@ -284,7 +292,7 @@ class SessionFolder:
     # ------------------------------------------------------------------ appending
     @contextlib.contextmanager
     def event_log(self):
-        log = EventLog(self.events_path)
+        log = EventLog(self.events_path, durable=self.durable)
         try:
             yield log
         finally:
@@ -297,11 +305,13 @@ class SessionFolder:
         _write_atomic(
             self.state_path(episode),
             json.dumps({"episode": episode, "t_next": t_next, "wall_s": round(wall_s, 4)}) + "\n",
+            sync=self.durable,
         )
         with open(self.episodes_path, "a", encoding="utf-8") as fh:
             fh.write(",".join(_format_cell(row[c]) for c in EPISODE_COLUMNS) + "\n")
             fh.flush()
-            os.fsync(fh.fileno())
+            if self.durable:
+                os.fsync(fh.fileno())
 
     def plot(self, config, values, ec=None, ap=None) -> None:
         from .plots import plot_curve
