@@ -410,7 +410,7 @@ class GestureRecognizer:
         f = self._descriptor.describe(window)
         s = self._classifier.scores(f[None, :])[0]
         if self._mask is not None:
-            s = s + self._mask
+            s += self._mask  # s is this call's own array
         i = int(np.argmax(s))
         label = self._gestures[i] if s[i] >= self._threshold else self._classifier.none_label
         return label, float(s[i]), s

@@ -39,15 +39,10 @@ def learner_vocabulary(learner: str):
     """The gestures a session teaching ``learner`` reads: those of the feedback it learns from
     (`handcoach.gestures.gestures_for`), so that a correction is never lost to being read as an
     evaluation gesture nobody shows, and the other way round."""
-    import importlib
-
     from handcoach.gestures import gestures_for
-    from handcoach.learning.base import LEARNERS
+    from handcoach.learning.base import _class_of
 
-    if learner not in LEARNERS:
-        raise ValueError(f"Unknown learner {learner!r}; expected one of {sorted(LEARNERS)}.")
-    module, cls = LEARNERS[learner].split(":")
-    klass = getattr(importlib.import_module(f"handcoach.learning.{module}"), cls)
+    klass = _class_of(learner, "the session's learner")  # a ValueError naming it when unknown
     return gestures_for(klass.listens_to)
 
 
