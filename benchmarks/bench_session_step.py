@@ -10,10 +10,14 @@ Two cases, each a whole control step of a session (learner, env, teacher, channe
 "straightforward" is the code before the speed work, kept here as the baseline: the learner's
 old `act`/`update` (numpy `greedy`, validation of every action, a fresh array for alpha delta e),
 the env stepped through Gymnasium's ``TimeLimit``/``OrderEnforcing`` wrappers, the old
-cart-pole ``step`` and the LQR teacher's ``np.clip``. Both share the RBF features (already
-separable, 4 x 5 exponentials for 625 features) and the teacher and channel code. "ours" is `handcoach.learning.loop.run_episode`
-with the package's classes. Both run the same seeded episodes, and the script checks that they
-take exactly the same steps and feedback (the speed work changes no result). Figures are thread
+cart-pole ``step`` and the LQR teacher's ``np.clip``. Both share the teacher and channel code;
+the baseline computes the RBF features in numpy (already separable, 4 x 5 exponentials for 625
+features). "ours" is `handcoach.learning.loop.run_episode` with the package's classes, whose
+SARSA(lambda) update and features run compiled (`handcoach.learning._compiled`). Both run the
+same seeded episodes, and the script checks that they take exactly the same steps and feedback
+for COACH (its speed work changes no result); SARSA's compiled sums round differently, so its
+episodes part from the baseline's at the first near-tie of action values ("no (compiled
+step)": equal to rounding, not bit for bit). Figures are thread
 CPU time per control step, the best of ``--repeat`` interleaved repeats (least disturbed by
 other processes on a shared machine), and the median ratio of the repeats.
 """
@@ -68,6 +72,10 @@ def straight_env():
 
 class StraightSARSA(SARSALambda):
     """SARSA(lambda) with the straightforward step (numpy on the 5 action values)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._cache = {}
 
     def _choose(self, f):
         q = self.w_ @ f
@@ -237,7 +245,10 @@ def main(argv=None) -> int:
             times[r] = t_old / sum(len_old) * 1e6, t_new / sum(len_new) * 1e6
         best = times.min(axis=0)
         ratio = float(np.median(times[:, 0] / times[:, 1]))
-        print(f"{label:34s} {best[0]:13.1f} us {best[1]:6.1f} us {ratio:6.2f}x   {'yes' if same else 'NO'}"
+        # SARSA's compiled step sums in another order than BLAS: its episodes part from the
+        # baseline's at the first near-tie of action values (equal to rounding, not bit for bit).
+        verdict = "yes" if same else ("no (compiled step)" if kind == "sarsa" else "NO")
+        print(f"{label:34s} {best[0]:13.1f} us {best[1]:6.1f} us {ratio:6.2f}x   {verdict}"
               f"  ({len(len_new)} episodes, mean {np.mean(len_new):.0f} steps)")
     return 0
 

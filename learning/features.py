@@ -140,6 +140,8 @@ class RBFFeatures:
             half = min(0.5 * (c.max() - c.min()) + 10.0 * s.min(), math.sqrt(600.0) * s.min())
             self._lo_fast.append(float(mid - half))
             self._hi_fast.append(float(mid + half))
+        self._lo_fast_a = np.array(self._lo_fast)  # the same bounds as arrays (compiled path)
+        self._hi_fast_a = np.array(self._hi_fast)
         # Preallocated buffers and views for the fast path (which is why one RBFFeatures must
         # not be called from two threads at once; make one per thread): per-dimension
         # memberships `_buf` (d, k), and the products of dimension pairs (0,1), (2,3), ... in

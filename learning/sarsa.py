@@ -43,9 +43,15 @@ Defaults (``defaults_for(env)``, used by ``make_learner``):
   (a 50-episode mean) within 200 episodes. The curves stay jumpy: a run at 5,000 can drop to
   a few hundred steps and climb back (linear SARSA's known chattering; the near-upright
   actions' values differ by hundredths), so the strict "band" EC rarely settles. A run that
-  learns is expensive: 0.25-1.3 M steps, ~55 us of CPU a step on the shared 2-core machine
-  (~0.08 ms before the speed work of `benchmarks/bench_session_step.py`; a quarter of it the
-  env), against ~2.5 s a run for the old defaults that never left ~50 steps.
+  learns is expensive: 0.25-1.3 M steps, ~27 us of CPU a step on the shared 2-core machine,
+  half of it the env (~0.08 ms for the straightforward numpy step of
+  `benchmarks/bench_session_step.py`), against ~2.5 s a run for the old defaults that never
+  left ~50 steps.
+
+The update and the features of s' run compiled (`handcoach.learning._compiled`, numba): the
+same formulas in one pass, equal to the numpy ones to rounding, not bit for bit (the sums run
+in another order), so a run's trajectory is not the one numpy code would take from the same
+seed, only as likely. The random draws stay in Python, in `_choose`'s order.
 """
 from __future__ import annotations
 
@@ -143,15 +149,28 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
         self.seed = seed
         self.rng_ = make_rng(seed)
         self.n_actions, self.action_dim = self.actions.shape
-        self.w_ = np.full((self.n_actions, features.n_features), self.q_init)
-        self.traces_ = np.zeros_like(self.w_)
+        # w and e in one (2, n_actions, n_features) block: the compiled step takes them together.
+        self._wt = np.zeros((2, self.n_actions, features.n_features))
+        self._wt[0] = self.q_init
         self.episodes_ = 0
         self._levels = [row.tolist() for row in self.actions]
-        self._tmp = np.empty_like(self.w_)  # alpha delta e, written in place every step
         self._next: tuple[bytes, int] | None = None  # (obs key, a') chosen in the last update
         # (obs key, a, the array act returned, its values) of the last act
         self._last: tuple | None = None
-        self._cache: dict[bytes, np.ndarray] = {}
+        # f(x) of the two latest states (s' of an update is s of the next one): two buffers
+        # written in turn, the slot not used last taking the next new state.
+        self._fbuf = np.empty((2, features.n_features))
+        self._fkey: list[bytes | None] = [None, None]
+        self._fmru = 0
+        # The compiled step's inputs (`handcoach.learning._compiled.sarsa_step`), built once:
+        # [has_next, decay, alpha, gamma, explore, shift], the feature tables, scratch, Q(s', .).
+        self._params = np.array([0.0, self.gamma * self.lam, self.alpha, self.gamma, -1.0,
+                                 float(features._shift)])
+        self._bg = np.stack([features._B, features._G])
+        self._dom = np.stack([features._mids, features._lo_fast_a, features._hi_fast_a])
+        self._scratch = np.empty_like(features._buf)
+        self._values = np.empty(self.n_actions)
+        self._compiled_features = not features._ragged  # ragged grids: numpy features only
 
     @classmethod
     def default_features(cls, env) -> RBFFeatures:
@@ -180,6 +199,24 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
                 "seed": self.seed}
 
     @property
+    def w_(self) -> np.ndarray:
+        """The weights, (n_actions, n_features): Q(s, a_i) = w_[i] . f(s)."""
+        return self._wt[0]
+
+    @w_.setter
+    def w_(self, value) -> None:
+        self._wt[0] = value
+
+    @property
+    def traces_(self) -> np.ndarray:
+        """The eligibility traces, shaped as ``w_``."""
+        return self._wt[1]
+
+    @traces_.setter
+    def traces_(self, value) -> None:
+        self._wt[1] = value
+
+    @property
     def epsilon_now(self) -> float:
         """Exploration rate of the current episode."""
         return self.epsilon * self.epsilon_decay ** self.episodes_
@@ -199,17 +236,41 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
         best = [k for k, v in enumerate(values) if v == top]
         return best[int(rng.integers(len(best)))], top
 
+    def _slot(self, key: bytes) -> tuple[int, bool]:
+        """The feature buffer for the state ``key``: ``(slot, whether it already holds f)``."""
+        keys = self._fkey
+        mru = self._fmru
+        if keys[mru] == key:
+            return mru, True
+        other = 1 - mru
+        self._fmru = other
+        if keys[other] == key:
+            return other, True
+        keys[other] = None  # to be filled by the caller
+        return other, False
+
     def _feat(self, x: np.ndarray, key: bytes) -> np.ndarray:
         """f(x), remembered for the two latest states (s' of an update is s of the next act)."""
-        cache = self._cache
-        f = cache.get(key)
-        if f is None:
-            feats = self.features
-            f = feats._one(x) if x.shape[0] == feats.n_dims else feats(x)  # _one: no re-checks
-            if len(cache) >= 2:
-                cache.clear()
-            cache[key] = f
-        return f
+        slot, hit = self._slot(key)
+        out = self._fbuf[slot]
+        if not hit:
+            self._fill(x, out)
+            self._fkey[slot] = key
+        return out
+
+    def _fill(self, x: np.ndarray, out: np.ndarray) -> None:
+        feats = self.features
+        if not (self._compiled_features and x.shape[0] == feats.n_dims and self._kernel().rbf_into(
+                x, self._bg[0], self._bg[1], self._dom[0], feats._shift, self._dom[1],
+                self._dom[2], self._scratch, out)):
+            out[:] = feats(x)  # off the grid, ragged or malformed: the checked numpy path
+
+    @staticmethod
+    def _kernel():
+        """The compiled step (`handcoach.learning._compiled`), imported on first use."""
+        from . import _compiled
+
+        return _compiled
 
     def values(self, obs) -> np.ndarray:
         """Q(s, a_i) for every level."""
@@ -249,31 +310,48 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
                 i = last[1]
             else:
                 i = nearest_level(self.actions, a)
-        w, traces = self.w_, self.traces_
-        q = float(w[i] @ f)
-        traces *= self.gamma * self.lam
-        row = traces[i]
-        np.maximum(row, f, out=row)
+        step = self._kernel().sarsa_step
+        params = self._params
         if terminated or next_obs is None:
-            target = r
+            params[0] = 0.0
+            step(self._wt, f, i, r, x, f, self._values, params, self._bg, self._dom, self._scratch)
             self._next = None
-        else:
-            x2 = _vector(next_obs)
-            key2 = x2.tobytes()
-            f2 = self._feat(x2, key2)
-            j, q2 = self._choose(f2)
-            target = r + self.gamma * q2
-            self._next = (key2, j)
-        # w += (alpha delta) e, through a preallocated buffer (the same two roundings).
-        tmp = self._tmp
-        np.multiply(traces, self.alpha * (target - q), out=tmp)
-        np.add(w, tmp, out=w)
+            return
+        x2 = _vector(next_obs)
+        key2 = x2.tobytes()
+        slot, hit = self._slot(key2)
+        f2 = self._fbuf[slot]
+        if not hit and not (self._compiled_features and x2.shape[0] == self.features.n_dims):
+            f2[:] = self.features(x2)  # ragged grid, or the error naming a malformed state
+            hit = True
+        # The draws of `_choose`, in its order: explore?, then which level (or which tie).
+        rng = self.rng_
+        explore = -1
+        if rng.random() < self.epsilon * self.epsilon_decay ** self.episodes_:
+            explore = int(rng.integers(self.n_actions))
+        params[0] = 2.0 if hit else 1.0
+        params[4] = explore
+        j, ties = step(self._wt, f, i, r, x2, f2, self._values, params, self._bg, self._dom,
+                       self._scratch)
+        if j == -2:  # x2 off the compiled features' domain
+            f2[:] = self.features(x2)
+            params[0] = 2.0
+            j, ties = step(self._wt, f, i, r, x2, f2, self._values, params, self._bg, self._dom,
+                           self._scratch)
+        self._fkey[slot] = key2
+        if ties > 1:
+            values = self._values.tolist()
+            best = [k for k, v in enumerate(values) if v == values[j]]
+            j = best[int(rng.integers(len(best)))]
+        self._next = (key2, j)
 
     def end_episode(self) -> None:
         """Clear the traces and decay epsilon."""
         self.traces_.fill(0.0)
         self._next = self._last = None
-        self._cache.clear()
+        self._fkey[:] = [None, None]
+        # alpha, gamma or lam reassigned during the episode take effect from the next one
+        self._params[1:4] = self.gamma * self.lam, self.alpha, self.gamma
         self.episodes_ += 1
 
     # ------------------------------------------------------------------ persistence

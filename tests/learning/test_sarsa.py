@@ -138,13 +138,17 @@ def _cartpole_runs(learner, episodes=40, cap=300):
 
 
 def test_learns_cartpole_from_the_reward_where_the_old_defaults_did_not():
-    # 40 episodes capped at 300 steps (~0.5 s). The old defaults (values starting at 0, COACH's
-    # narrow features, gamma 0.99, alpha 0.1) stayed at random-policy lengths (median 48).
-    new = _cartpole_runs(lambda env: make_learner("sarsa", env, seed=0))
-    old = _cartpole_runs(lambda env: make_learner("sarsa", env, seed=0, alpha=0.1, gamma=0.99,
-                                                  q_init=0.0, features=cartpole_features()))
-    assert np.median(new[20:]) > 150
-    assert np.median(old[20:]) < 60
+    # Seeds 0-4, 40 episodes capped at 300 steps each (~2 s): episodes 20-39 pooled. Measured
+    # at this commit: median 176 steps with the defaults, 23 with the old ones (values starting
+    # at 0, COACH's narrow features, gamma 0.99, alpha 0.1), which stay at random-policy lengths.
+    # Pooled over seeds because one seed's median swings from ~110 to 300.
+    new, old = [], []
+    for seed in range(5):
+        new += _cartpole_runs(lambda env: make_learner("sarsa", env, seed=seed))[20:]
+        old += _cartpole_runs(lambda env: make_learner("sarsa", env, seed=seed, alpha=0.1, gamma=0.99,
+                                                       q_init=0.0, features=cartpole_features()))[20:]
+    assert np.median(new) > 120
+    assert np.median(old) < 60
 
 
 def test_choice_breaks_ties_like_numpy_greedy_with_the_same_draws():
@@ -162,3 +166,91 @@ def test_choice_breaks_ties_like_numpy_greedy_with_the_same_draws():
         i, q = learner._choose(f)
         assert (i, q) == (expected, float(w0[expected]))
     assert learner.rng_.random() == rng.random()
+
+
+def test_compiled_features_equal_the_numpy_ones_to_rounding():
+    from handcoach.learning import _compiled
+
+    for feats in (sarsa_cartpole_features(), cartpole_features(), dribble_features()):
+        sa = SARSALambda(feats, 0.02, [[-1.0], [1.0]])
+        rng = np.random.default_rng(0)
+        scale = np.array([c.max() for c in feats.centres_per_dim])
+        inside = outside = 0
+        for _ in range(300):
+            x = rng.normal(size=feats.n_dims) * scale * 2
+            out = np.empty(feats.n_features)
+            ok = _compiled.rbf_into(x, sa._bg[0], sa._bg[1], sa._dom[0], feats._shift, sa._dom[1],
+                                    sa._dom[2], sa._scratch, out)
+            ref = feats(x)
+            if ok:
+                inside += 1
+                np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-300)
+            else:
+                outside += 1
+                sa._fill(x, out)  # the learner falls back to the numpy features there
+                np.testing.assert_array_equal(out, ref)
+        assert inside > 50 and outside > 0  # both paths seen
+
+
+def _numpy_update(w, e, f, i, r, f2, decay, alpha, gamma, j):
+    """SARSA(lambda)'s update as the module docstring writes it, in numpy."""
+    w, e = w.copy(), e.copy()
+    q = w[i] @ f
+    target = r if f2 is None else r + gamma * (w[j] @ f2)
+    e *= decay
+    e[i] = np.maximum(e[i], f)
+    w += alpha * (target - q) * e
+    return w, e
+
+
+def test_compiled_update_equals_the_numpy_update_to_rounding():
+    feats = sarsa_cartpole_features()
+    levels = [[-1.0], [-0.5], [0.0], [0.5], [1.0]]
+    sa = SARSALambda(feats, 0.02, levels, alpha=0.03, gamma=0.995, lam=0.9, epsilon=0.0, seed=1)
+    rng = np.random.default_rng(1)
+    sa.w_[:] = rng.normal(size=sa.w_.shape)
+    sa.traces_[:] = rng.uniform(size=sa.traces_.shape)
+    s, s2 = np.array([0.1, -0.2, 0.03, 0.4]), np.array([0.12, -0.1, 0.02, 0.3])
+    w0, e0 = sa.w_.copy(), sa.traces_.copy()
+    j_greedy = int(np.argmax(w0 @ feats(s2)))
+    sa.update(s, np.array([0.5]), 1.0, (), s2, False)
+    w, e = _numpy_update(w0, e0, feats(s), 3, 1.0, feats(s2), 0.995 * 0.9, 0.03, 0.995, j_greedy)
+    np.testing.assert_allclose(sa.w_, w, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(sa.traces_, e, rtol=1e-12, atol=1e-14)
+    assert sa._next[1] == j_greedy
+    np.testing.assert_array_equal(sa.act(s2), levels[j_greedy])
+    # Terminal: the target is the reward alone, and nothing is chosen.
+    w0, e0 = sa.w_.copy(), sa.traces_.copy()
+    sa.update(s2, np.array([-1.0]), 0.0, (), s, True)
+    w, e = _numpy_update(w0, e0, feats(s2), 0, 0.0, None, 0.995 * 0.9, 0.03, 0.995, None)
+    np.testing.assert_allclose(sa.w_, w, rtol=1e-12, atol=1e-14)
+    assert sa._next is None
+
+
+def test_update_breaks_ties_in_a_prime_like_numpy_greedy_with_the_same_draws():
+    from handcoach.learning.base import greedy
+
+    levels = [[-1.0], [-0.5], [0.0], [0.5], [1.0]]
+    for w0 in ([1, 2, 2, 0, 2], [0, 0, 0, 0, 0], [5, 1, 1, 1, 1]):
+        sa = SARSALambda(RBFFeatures([[0.0, 1.0]], 1.0), 0.02, levels, epsilon=0.0, alpha=1e-9,
+                         seed=3)
+        sa.w_[:] = np.array(w0, dtype=float)[:, None]
+        rng = np.random.default_rng(3)
+        rng.random()  # the exploration draw
+        expected = greedy(sa.w_ @ np.array([0.5, 0.5]), rng)
+        sa.update(np.array([0.0]), np.array([0.0]), 0.0, (), np.array([0.5]), False)
+        assert sa._next[1] == expected
+        assert sa.rng_.random() == rng.random()
+
+
+def test_off_grid_next_state_falls_back_to_the_numpy_features():
+    feats = sarsa_cartpole_features()
+    sa = SARSALambda(feats, 0.02, [[-1.0], [1.0]], epsilon=0.0, alpha=0.1, gamma=0.9, seed=0)
+    far = np.array([0.0, 40.0, 0.0, -60.0])  # tens of sigmas off the grid: not the fast domain
+    s = np.array([0.0, 0.0, 0.0, 0.0])
+    sa.update(s, np.array([1.0]), 1.0, (), far, False)
+    w, _ = _numpy_update(np.zeros((2, 625)), np.zeros((2, 625)), feats(s), 1, 1.0, feats(far),
+                         0.81, 0.1, 0.9, sa._next[1])
+    np.testing.assert_allclose(sa.w_, w, rtol=1e-12, atol=1e-14)
+    with pytest.raises(ValueError, match="NaN"):
+        sa.update(far, np.array([1.0]), 1.0, (), np.array([0.0, np.nan, 0.0, 0.0]), False)
