@@ -11,13 +11,13 @@ Two cases, each a whole control step of a session (learner, env, teacher, channe
 old `act`/`update` (numpy `greedy`, validation of every action, a fresh array for alpha delta e),
 the env stepped through Gymnasium's ``TimeLimit``/``OrderEnforcing`` wrappers, the old
 cart-pole ``step`` and the LQR teacher's ``np.clip``. Both share the teacher and channel code;
-the baseline computes the RBF features in numpy (already separable, 4 x 5 exponentials for 625
-features). "ours" is `handcoach.learning.loop.run_episode` with the package's classes, whose
-SARSA(lambda) update and features run compiled (`handcoach.learning._compiled`). Both run the
-same seeded episodes, and the script checks that they take exactly the same steps and feedback
-for COACH (its speed work changes no result); SARSA's compiled sums round differently, so its
-episodes part from the baseline's at the first near-tie of action values ("no (compiled
-step)": equal to rounding, not bit for bit). Figures are thread
+the baseline computes the RBF features in numpy (already separable: per-dimension memberships,
+4 x 5 exponentials for 625 features, and their outer product). "ours" is
+`handcoach.learning.loop.run_episode` with the package's classes, whose features (and SARSA's
+update) run compiled (`handcoach.learning._compiled`). Both run the same seeded episodes and
+the script says whether they took the same steps: the compiled code rounds differently (equal
+to rounding, not bit for bit), so a run may part from the baseline's at a near-tie ("no
+(compiled)"; SARSA's does within the first episodes). Figures are thread
 CPU time per control step, the best of ``--repeat`` interleaved repeats (least disturbed by
 other processes on a shared machine), and the median ratio of the repeats.
 """
@@ -70,6 +70,13 @@ def straight_env():
     return TimeLimit(OrderEnforcing(StraightCartPole()), max_episode_steps=5000)
 
 
+def numpy_features(features, x):
+    """The RBF features in plain numpy (per-dimension memberships, then their outer product)."""
+    if np.isnan(x).any():
+        raise ValueError(f"RBFFeatures: the observation contains NaN: {x.tolist()}.")
+    return features._outer(features.memberships(x))
+
+
 class StraightSARSA(SARSALambda):
     """SARSA(lambda) with the straightforward step (numpy on the 5 action values)."""
 
@@ -98,7 +105,7 @@ class StraightSARSA(SARSALambda):
         cache = self._cache
         f = cache.get(key)
         if f is None:
-            f = self.features(x)
+            f = numpy_features(self.features, x)
             if len(cache) >= 2:
                 cache.clear()
             cache[key] = f
@@ -156,7 +163,7 @@ class StraightCOACH(COACH):
         key = x.tobytes()
         if key == self._last_key:
             return self._last_f
-        f = self.features(x)
+        f = numpy_features(self.features, x)
         self._last_key, self._last_f = key, f
         return f
 
@@ -245,9 +252,7 @@ def main(argv=None) -> int:
             times[r] = t_old / sum(len_old) * 1e6, t_new / sum(len_new) * 1e6
         best = times.min(axis=0)
         ratio = float(np.median(times[:, 0] / times[:, 1]))
-        # SARSA's compiled step sums in another order than BLAS: its episodes part from the
-        # baseline's at the first near-tie of action values (equal to rounding, not bit for bit).
-        verdict = "yes" if same else ("no (compiled step)" if kind == "sarsa" else "NO")
+        verdict = "yes" if same else "no (compiled)"  # rounds otherwise: see the docstring
         print(f"{label:34s} {best[0]:13.1f} us {best[1]:6.1f} us {ratio:6.2f}x   {verdict}"
               f"  ({len(len_new)} episodes, mean {np.mean(len_new):.0f} steps)")
     return 0

@@ -1,20 +1,21 @@
-"""Compiled (numba) inner loops of SARSA(lambda), the one learner whose step dominates Table 1.
+"""Compiled (numba) inner loops: the RBF features of every learner and SARSA(lambda)'s update.
 
-A cart-pole SARSA(lambda) run is 0.25-1.3 M control steps; in numpy every step is ~10 calls on
-arrays of 625 to 3,125 floats, and the calls' fixed cost, not the arithmetic, is most of the
-learner's time. These two functions do the same arithmetic in one pass each:
+Table 1's sessions are tens of millions of control steps (a cart-pole SARSA(lambda) run alone
+is 0.25-1.3 M); in numpy every step is ~10 calls on arrays of 256 to 3,125 floats, and the
+calls' fixed cost, not the arithmetic, is most of the learners' time. These functions do the
+same arithmetic in one pass each:
 
-- `rbf_into`: the normalised separable RBF features of `RBFFeatures._one`'s fast path (the
-  same exponentials ``exp(x B + G)``, the same domain), written into a caller's buffer;
+- `rbf_into`: the normalised separable RBF features (`RBFFeatures._one`'s fast path: the
+  exponentials ``exp(x B + G)`` on its domain and their outer product), into a given buffer;
 - `sarsa_step`: Q(s, a), Q(s', .), the replacing-trace update and ``w += alpha delta e``.
 
-They follow the numpy code's formulas but not its order of summation (BLAS sums in its own
-order), so results agree with the numpy path to rounding (~1e-16 relative), not bit for bit;
-a long run, being chaotic, then follows a different but equally valid trajectory. Random draws
-stay in Python (the learner's ``np.random.Generator``), in the same order as before.
+They follow the numpy formulas but not numpy's order of summation (BLAS sums in its own order),
+so they agree with a numpy evaluation to rounding (~1e-16 relative), not bit for bit; a long
+run, being chaotic, then follows another but equally likely trajectory from the same seed.
+Random draws stay in Python (the learners' ``np.random.Generator``), in the same order.
 
-Imported lazily (numba's import costs ~0.5 s, and only SARSA needs it); compiled on first use
-and cached on disk (``cache=True``) so later processes load the machine code.
+Imported on first use (numba's import costs ~0.5 s); compiled then and cached on disk
+(``cache=True``), so later processes load the machine code (~5 s to compile on a new machine).
 """
 from __future__ import annotations
 
@@ -140,3 +141,18 @@ def sarsa_step(wt, f, i, r, x2, f2, values, params, bg, dom, m):  # pragma: no c
                 ea[k] = e
                 wa[k] += c * e
     return j, ties
+
+
+def warm_up() -> None:
+    """Compile (or load from the disk cache) both functions for the argument types the learners
+    pass, so that a live session's clock does not start while numba compiles (~5 s on a new
+    machine, ~0.3 s from the cache)."""
+    tables = np.zeros((2, 1, 2))
+    dom = np.array([[0.0], [-1.0], [1.0]])
+    wt = np.zeros((2, 2, 2))
+    f = np.full((2, 2), 0.5)
+    scratch = np.empty((1, 2))
+    x = np.zeros(1)
+    rbf_into(x, tables[0], tables[1], dom[0], False, dom[1], dom[2], scratch, f[1])
+    sarsa_step(wt, f[0], 0, 0.0, x, f[1], np.zeros(2), np.array([1.0, 0.9, 0.1, 0.9, -1.0, 0.0]),
+               tables, dom, scratch)

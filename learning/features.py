@@ -18,7 +18,8 @@ proper partition of unity and tend to the one-hot vector of the nearest grid nod
 ~1e-10, off the grid ours keeps the nearest node's direction rather than going uniform.)
 Infinite observations are clipped to a million sigmas beyond the grid, where the features are
 already exactly one-hot; NaN observations raise ValueError. Near the grid (the usual case) a
-cheaper form of the same numbers is used, see `RBFFeatures._one`.
+cheaper form of the same numbers is used, compiled (numba, `handcoach.learning._compiled`), see
+`RBFFeatures._one`.
 
 One `RBFFeatures` object computes into preallocated buffers: do not call the same object from
 two threads at once (each learner builds its own).
@@ -26,17 +27,22 @@ two threads at once (each learner builds its own).
 from __future__ import annotations
 
 import math
-from operator import le as _le
 from typing import Sequence
 
 import numpy as np
-from scipy.linalg.blas import dger as _dger
 
 __all__ = ["RBFFeatures", "cartpole_features", "dribble_features"]
 
 # Beyond this many sigmas outside the grid the features are exactly one-hot in float64; clipping
 # there keeps (o - c)^2 finite for huge or infinite observations.
 _CLIP_SIGMAS = 1e6
+
+
+def _kernels():
+    """`handcoach.learning._compiled` (numba), imported on the first call that needs it."""
+    from . import _compiled
+
+    return _compiled
 
 
 class RBFFeatures:
@@ -140,24 +146,11 @@ class RBFFeatures:
             half = min(0.5 * (c.max() - c.min()) + 10.0 * s.min(), math.sqrt(600.0) * s.min())
             self._lo_fast.append(float(mid - half))
             self._hi_fast.append(float(mid + half))
-        self._lo_fast_a = np.array(self._lo_fast)  # the same bounds as arrays (compiled path)
+        self._lo_fast_a = np.array(self._lo_fast)
         self._hi_fast_a = np.array(self._hi_fast)
-        # Preallocated buffers and views for the fast path (which is why one RBFFeatures must
-        # not be called from two threads at once; make one per thread): per-dimension
-        # memberships `_buf` (d, k), and the products of dimension pairs (0,1), (2,3), ... in
-        # `_pairs` (p, k, k), made by one multiply of two strided views.
+        # Scratch of the compiled fast path (per-dimension memberships): why one RBFFeatures
+        # must not be called from two threads at once (make one per thread).
         self._buf = np.empty((n_dims, k))
-        p = n_dims // 2
-        self._n_pairs = p
-        if p:
-            self._pairs = np.empty((p, k, k))
-            self._even = self._buf[0: 2 * p: 2, :, None]
-            self._odd = self._buf[1: 2 * p: 2, None, :]
-            self._pairs_flat = self._pairs.reshape(p, k * k)
-            self._ones_kk = np.ones(k * k)
-            self._chain = [self._pairs[i].reshape(-1) for i in range(1, p)]
-            if n_dims % 2:
-                self._chain.append(self._buf[-1])
 
     # ------------------------------------------------------------------ computing
     def __call__(self, obs) -> np.ndarray:
@@ -196,41 +189,15 @@ class RBFFeatures:
         return m
 
     def _one(self, x: np.ndarray) -> np.ndarray:
-        # Hot path (once per control step, ~7 numpy calls into preallocated buffers): the
-        # exponentials of `_B`, `_G`, pair products, the normalisation folded into one scalar. Only
-        # when the state is far off the grid (a dimension's memberships could underflow), not
-        # finite, or the grid is ragged does it take the shifted, clipped path of `memberships`.
+        # Hot path (once per control step): the compiled `_compiled.rbf_into`, the exponentials
+        # of `_B`, `_G` and their outer product in one pass. Only when the state is far off the
+        # grid (a dimension's memberships could underflow), not finite, or the grid is ragged
+        # does it take the shifted, clipped path of `memberships`.
         if not self._ragged:
-            v = x.tolist()
-            if all(map(_le, self._lo_fast, v)) and all(map(_le, v, self._hi_fast)):  # NaN: False
-                buf = self._buf
-                if self._shift:
-                    x = x - self._mids
-                np.multiply(x[:, None], self._B, out=buf)
-                np.add(buf, self._G, out=buf)
-                np.exp(buf, out=buf)
-                if self._n_pairs == 0:  # one dimension
-                    total = float(buf[0] @ self._ones)
-                    if 1e-250 <= total <= 1e250:
-                        return buf[0] * (1.0 / total)
-                else:
-                    pairs = self._pairs
-                    np.multiply(self._even, self._odd, out=pairs)
-                    total = 1.0
-                    for v in (self._pairs_flat @ self._ones_kk).tolist():
-                        total *= v
-                    if self.n_dims % 2:
-                        total *= float(buf[-1] @ self._ones)
-                    if 1e-250 <= total <= 1e250:
-                        chain = self._chain
-                        if not chain:  # d == 2
-                            return self._pairs_flat[0] * (1.0 / total)
-                        # BLAS rank-1 update: scale * chain0 (x) pair0 in one call, fresh
-                        # Fortran-ordered (k', k*k), whose transpose is the C-ordered product.
-                        f = _dger(1.0 / total, chain[0], self._pairs_flat[0]).T.reshape(-1)
-                        for g in chain[1:]:
-                            f = np.multiply(f.reshape(-1, 1), g).reshape(-1)
-                        return f
+            out = np.empty(self.n_features)
+            if _kernels().rbf_into(x, self._B, self._G, self._mids, self._shift, self._lo_fast_a,
+                                   self._hi_fast_a, self._buf, out):
+                return out
         if np.isnan(x).any():
             raise ValueError(f"RBFFeatures: the observation contains NaN: {x.tolist()}.")
         return self._outer(self.memberships(x))

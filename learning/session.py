@@ -26,6 +26,7 @@ from typing import Callable
 
 import numpy as np
 
+from .features import RBFFeatures
 from .feedback import FeedbackBus
 from .loop import (
     ChannelFactory,
@@ -313,6 +314,11 @@ class Session:
                 done, t_next, rows = 0, 0.0, []
             dt = float(env.unwrapped.dt)
             bus = FeedbackBus()
+            if isinstance(getattr(learner, "features", None), RBFFeatures):
+                # Compiled features (and SARSA's step) ready before a live source starts its clock.
+                from ._compiled import warm_up
+
+                warm_up()
             source = self._make_source(bus, learner)
             perf = cfg.performance
             last = cfg.episodes if stop_after is None else min(cfg.episodes, done + stop_after)
