@@ -38,11 +38,17 @@ __all__ = ["RBFFeatures", "cartpole_features", "dribble_features"]
 _CLIP_SIGMAS = 1e6
 
 
+_COMPILED = None
+
+
 def _kernels():
     """`handcoach.learning._compiled` (numba), imported on the first call that needs it."""
-    from . import _compiled
+    global _COMPILED
+    if _COMPILED is None:
+        from . import _compiled
 
-    return _compiled
+        _COMPILED = _compiled
+    return _COMPILED
 
 
 class RBFFeatures:

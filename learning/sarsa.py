@@ -64,7 +64,7 @@ from .base import (
     LearnerBase, RandomLearnerMixin, check_action, check_actions, check_positive, check_unit,
     env_discrete_actions, env_features, greedy, make_rng, nearest_level,
 )
-from .features import RBFFeatures
+from .features import RBFFeatures, _kernels
 
 __all__ = ["SARSALambda", "sarsa_cartpole_features", "sarsa_defaults_for"]
 
@@ -268,9 +268,7 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
     @staticmethod
     def _kernel():
         """The compiled step (`handcoach.learning._compiled`), imported on first use."""
-        from . import _compiled
-
-        return _compiled
+        return _kernels()
 
     def values(self, obs) -> np.ndarray:
         """Q(s, a_i) for every level."""
