@@ -8,6 +8,12 @@ the histograms when ``mask_zero`` is set, so the features describe the hand's te
 outline, not the wall behind it. Histograms are divided by the cell area (so the mass of a
 cell is how much of it the hand fills — a coarse shape cue) and square-rooted (Hellinger), which
 suits linear SVMs.
+
+With ``hog_cell`` the histograms of oriented gradients of the window (cells of ``hog_cell``
+pixels, 2 x 2-cell blocks, L2-Hys) follow the LBP histograms: the blanked background makes the
+hand's outline a strong gradient, and the outline is what tells a raised finger from a fist
+(measured on held-out renders, issue 5: at the same "none" threshold the tracker windows read
+with LBP + HOG gave as many or more detections at half the false alarms of LBP alone).
 """
 from __future__ import annotations
 
@@ -21,6 +27,7 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 __all__ = ["LBPTransformer", "lbp_bins"]
 
 _METHODS = ("uniform", "nri_uniform", "default", "ror")
+_HOG_BINS = 9
 
 
 def lbp_bins(P: int, method: str) -> int:
@@ -51,6 +58,9 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
         is a perfect square, else a single row.
     mask_zero : bool, default=True
         Leave pixels of value 0 out of the histograms (the blanked background).
+    hog_cell : int, default=0
+        Side (pixels) of the cells of the HOG appended to the LBP histograms (9 unsigned
+        orientation bins, 2 x 2-cell blocks, L2-Hys normalised); 0: LBP only (the paper's).
 
     Attributes
     ----------
@@ -68,13 +78,14 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
     """
 
     def __init__(self, P=8, R=1.0, method="nri_uniform", grid=(4, 4), window_shape=None,
-                 mask_zero=True):
+                 mask_zero=True, hog_cell=0):
         self.P = P
         self.R = R
         self.method = method
         self.grid = grid
         self.window_shape = window_shape
         self.mask_zero = mask_zero
+        self.hog_cell = hog_cell
 
     def _validate_params(self):
         if isinstance(self.P, bool) or not isinstance(self.P, (int, np.integer)) or self.P < 1:
@@ -90,6 +101,11 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
                 or not all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1 for v in g)):
             raise ValueError(
                 f"The 'grid' parameter of LBPTransformer must be a pair of ints >= 1. Got {g!r} instead."
+            )
+        c = self.hog_cell
+        if isinstance(c, bool) or not isinstance(c, (int, np.integer)) or c < 0:
+            raise ValueError(
+                f"The 'hog_cell' parameter of LBPTransformer must be an int >= 0 (0: no HOG). Got {c!r} instead."
             )
 
     def _shape_for(self, n):
@@ -129,11 +145,47 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
         self._area = np.bincount(self._cell, minlength=self._n_cells).astype(np.float64)
         # One bincount over (cell, code) pairs gives every cell's histogram at once.
         self._offset = self._cell * self._bins
+        self._hog = None
+        c = int(self.hog_cell)
+        if c:
+            ny, nx = h // c, w // c
+            if ny < 2 or nx < 2:
+                raise ValueError(
+                    f"LBPTransformer: hog_cell={c} leaves fewer than 2 x 2 cells in a {h}x{w} window "
+                    f"(2 x 2-cell blocks need them); use hog_cell <= {min(h, w) // 2} or 0."
+                )
+            ry = (np.arange(ny * c) // c)[:, None]
+            rx = (np.arange(nx * c) // c)[None, :]
+            self._hog = (ny, nx, ((ry * nx + rx) * _HOG_BINS).ravel())
 
     @property
     def n_output_features(self) -> int:
         check_is_fitted(self, "window_shape_")
-        return self._n_cells * self._bins
+        n = self._n_cells * self._bins
+        if self._hog is not None:
+            ny, nx, _ = self._hog
+            n += (ny - 1) * (nx - 1) * 4 * _HOG_BINS
+        return n
+
+    def _hog_of(self, window):
+        """HOG of one window: per-cell orientation histograms weighted by the gradient
+        magnitude, normalised over each 2 x 2-cell block (L2-Hys)."""
+        import cv2
+
+        ny, nx, offset = self._hog
+        c = int(self.hog_cell)
+        img = np.asarray(window[:ny * c, :nx * c], dtype=np.float32)
+        gx = cv2.Sobel(img, cv2.CV_32F, 1, 0, ksize=1)
+        gy = cv2.Sobel(img, cv2.CV_32F, 0, 1, ksize=1)
+        mag, ang = cv2.cartToPolar(gx, gy, angleInDegrees=True)
+        b = (ang.ravel() * (_HOG_BINS / 180.0)).astype(np.intp) % _HOG_BINS  # unsigned
+        cells = np.bincount(offset + b, weights=mag.ravel(), minlength=ny * nx * _HOG_BINS)
+        cells = cells.reshape(ny, nx, _HOG_BINS)
+        blocks = np.concatenate([cells[:-1, :-1], cells[1:, :-1], cells[:-1, 1:], cells[1:, 1:]], axis=2)
+        blocks /= np.sqrt(np.einsum("ijk,ijk->ij", blocks, blocks) + 1e-3)[:, :, None]
+        np.minimum(blocks, 0.2, out=blocks)
+        blocks /= np.sqrt(np.einsum("ijk,ijk->ij", blocks, blocks) + 1e-3)[:, :, None]
+        return blocks.ravel()
 
     def describe(self, window: np.ndarray) -> np.ndarray:
         """Features of one clean window ``(h, w)`` uint8 (no validation: the pipeline's fast path)."""
@@ -145,7 +197,10 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
             idx = idx[window.ravel() != 0]
         hist = np.bincount(idx, minlength=self._n_cells * self._bins).astype(np.float64)
         hist /= np.repeat(self._area, self._bins)
-        return np.sqrt(hist, out=hist)
+        np.sqrt(hist, out=hist)
+        if self._hog is None:
+            return hist
+        return np.concatenate([hist, self._hog_of(window)])
 
     def transform(self, X):
         """Features ``(n_samples, n_cells * n_codes)`` of windows given as flattened rows

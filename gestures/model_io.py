@@ -31,7 +31,7 @@ __all__ = ["GestureModel", "save_model", "load_model", "MODEL_FORMAT", "MODEL_VE
 MODEL_FORMAT = "handcoach-gesture-model"
 MODEL_VERSION = 1
 
-_DESCRIPTOR_PARAMS = ("P", "R", "method", "grid", "mask_zero")
+_DESCRIPTOR_PARAMS = ("P", "R", "method", "grid", "mask_zero", "hog_cell")
 _CLASSIFIER_PARAMS = ("C", "threshold", "none_label", "class_weight", "max_iter")
 
 
@@ -146,6 +146,7 @@ def load_model(path) -> GestureModel:
         dp = dict(header["descriptor"])
         window_shape = tuple(int(v) for v in dp.pop("window_shape"))
         dp["grid"] = tuple(dp["grid"])
+        dp.setdefault("hog_cell", 0)  # models written before the setting: LBP only
         descriptor = LBPTransformer(**dp, window_shape=window_shape)
         descriptor._validate_params()
         descriptor.window_shape_ = window_shape

@@ -69,3 +69,36 @@ def test_window_shape_that_does_not_fit_the_rows_is_an_error():
 def test_bad_method_is_named():
     with pytest.raises(ValueError, match="'method' parameter of LBPTransformer"):
         LBPTransformer(method="fancy").fit(np.zeros((1, 16)))
+
+
+def test_hog_cells_follow_the_lbp_histograms():
+    X = np.random.default_rng(1).integers(1, 256, (2, 48 * 48))
+    lbp = LBPTransformer().fit_transform(X)
+    both = LBPTransformer(hog_cell=8).fit(X)
+    f = both.transform(X)
+    # 6 x 6 cells of 8 pixels -> 5 x 5 blocks of 2 x 2 cells, 9 orientation bins each
+    assert f.shape == (2, lbp.shape[1] + 5 * 5 * 4 * 9) == (2, both.n_output_features)
+    np.testing.assert_array_equal(f[:, :lbp.shape[1]], lbp)
+
+
+def test_hog_of_a_vertical_edge_lies_in_the_horizontal_gradient_bin():
+    img = np.full((16, 16), 40, np.uint8)
+    img[:, 6:] = 200  # a vertical step: horizontal gradients only (0 degrees, bin 0)
+    t = LBPTransformer(grid=(1, 1), hog_cell=8).fit(img.reshape(1, -1))
+    hog = t.transform(img.reshape(1, -1))[0, 59:]
+    assert hog.shape == (36,)  # one block of 2 x 2 cells
+    cells = hog.reshape(4, 9)  # cell order: top-left, bottom-left, top-right, bottom-right
+    assert np.all(cells[:, 1:] == 0)
+    assert cells[0, 0] > 0 and cells[1, 0] > 0   # the edge is in the left cells
+    assert cells[2, 0] == 0 and cells[3, 0] == 0
+    img_t = np.ascontiguousarray(img.T)  # a horizontal step: vertical gradients (90 degrees, bin 4)
+    cells = t.transform(img_t.reshape(1, -1))[0, 59:].reshape(4, 9)
+    assert np.all(np.delete(cells, 4, axis=1) == 0) and cells[:, 4].sum() > 0
+
+
+def test_hog_cell_is_checked():
+    X = np.zeros((1, 48 * 48), np.uint8)
+    with pytest.raises(ValueError, match="'hog_cell' parameter of LBPTransformer"):
+        LBPTransformer(hog_cell=-1).fit(X)
+    with pytest.raises(ValueError, match="hog_cell=32 leaves fewer than 2 x 2 cells in a 48x48 window"):
+        LBPTransformer(hog_cell=32).fit(X)

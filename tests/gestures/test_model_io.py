@@ -94,3 +94,28 @@ def test_a_model_saved_before_per_track_holds_keeps_decoding_the_best_track(synt
     old = load_model(path)
     assert old.config.per_track_holds is False
     assert type(GestureRecognizer(old).decoder) is HoldDecoder
+
+
+def test_a_model_saved_before_the_hog_setting_reads_lbp_histograms_only(synth_model, tmp_path):
+    import copy
+    import dataclasses
+
+    from handcoach.gestures import LBPTransformer
+
+    assert synth_model.descriptor.hog_cell == 8  # train_model's default: LBP + HOG
+    side = synth_model.config.window_side
+    lbp = LBPTransformer(window_shape=(side, side)).fit(np.zeros((1, side * side), np.uint8))
+    clf = copy.deepcopy(synth_model.classifier)
+    clf.coef_ = clf.coef_[:, :lbp.n_output_features]
+    clf._prepare()
+    path = save_model(dataclasses.replace(synth_model, descriptor=lbp, classifier=clf), tmp_path / "old")
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(arrays["header"].tobytes())
+    del header["descriptor"]["hog_cell"]
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    old = load_model(path)
+    assert old.descriptor.hog_cell == 0
+    assert old.descriptor.n_output_features == lbp.n_output_features == clf.coef_.shape[1]
