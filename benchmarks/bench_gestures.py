@@ -91,6 +91,7 @@ class Straightforward:
         self.grid = model.descriptor.grid
         self.P, self.R, self.method = model.descriptor.P, model.descriptor.R, model.descriptor.method
         self.side = model.descriptor.window_shape_[0]
+        self.hog_cell = int(getattr(model.descriptor, "hog_cell", 0))
 
     def __call__(self, frame):
         from skimage.feature import local_binary_pattern
@@ -129,6 +130,12 @@ class Straightforward:
                     xs = slice(c * self.side // cols, (c + 1) * self.side // cols)
                     h_, _ = np.histogram(codes[ys, xs], bins=nb, range=(0, nb))
                     feats.append(np.sqrt(h_ / h_.size))
+            if self.hog_cell:
+                from skimage.feature import hog
+
+                c = self.hog_cell
+                feats.append(hog(win, orientations=9, pixels_per_cell=(c, c), cells_per_block=(2, 2),
+                                 block_norm="L2-Hys", feature_vector=True))
             return self.clf.decision_function(np.concatenate(feats)[None, :])
         return None
 

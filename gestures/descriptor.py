@@ -12,8 +12,9 @@ suits linear SVMs.
 With ``hog_cell`` the histograms of oriented gradients of the window (cells of ``hog_cell``
 pixels, 2 x 2-cell blocks, L2-Hys) follow the LBP histograms: the blanked background makes the
 hand's outline a strong gradient, and the outline is what tells a raised finger from a fist
-(measured on held-out renders, issue 5: at the same "none" threshold the tracker windows read
-with LBP + HOG gave as many or more detections at half the false alarms of LBP alone).
+(measured on held-out renders, issue 5: `train-gestures --hog-cell 8` on 40 clips, two test sets
+of other subjects and rooms: detection 49.5 % / 60.5 % -> 55.3 % / 54.8 %, false alarms 2.53 /
+4.32 -> 0.42 / 2.16 per minute).
 """
 from __future__ import annotations
 

@@ -46,7 +46,7 @@ class TrainConfig:
     """Stage settings of the recogniser being trained (saved into the model)."""
     C_grid: tuple = (0.01, 0.03, 0.1)
     """Candidate SVM regularisations."""
-    threshold_grid: tuple = (-0.25, -0.125, 0.0, 0.125, 0.25, 0.5, 0.75, 1.0)
+    threshold_grid: tuple = (-0.25, -0.125, 0.0, 0.125, 0.25, 0.5)
     """Candidate "none" thresholds on the best gesture score."""
     n_splits: int = 4
     """Cross-validation folds (grouped by clip; fewer if there are fewer clips)."""
@@ -63,10 +63,11 @@ class TrainConfig:
     """What the cross-validation maximises: "events" (F1 of the replayed decoder's events —
     fewer false alarms) or "frames" (the frames' balanced accuracy — a higher detection rate
     with many more false alarms)."""
-    lbp: dict = field(default_factory=lambda: {"hog_cell": 8})
-    """Keyword parameters of `LBPTransformer` (P, R, method, grid, hog_cell). The default
-    appends HOG of 8-pixel cells to the LBP histograms (fewer false alarms on held-out renders,
-    see `handcoach.gestures.descriptor`)."""
+    lbp: dict = field(default_factory=dict)
+    """Keyword parameters of `LBPTransformer` (P, R, method, grid, hog_cell). ``{"hog_cell": 8}``
+    appends HOG to the LBP histograms: on held-out renders as many detections with a third of
+    the false alarms, but through the camera channel, at the "none" threshold the
+    cross-validation picks, fewer of the posed corrections read (issue 5) — so not the default."""
     seed: int = 0
     """Seeds the random "none" boxes and the SVM solvers."""
 

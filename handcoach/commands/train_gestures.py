@@ -16,6 +16,7 @@ exactly the path given (arrays + a JSON header; no pickle).
 example:
   handcoach render-clips train --clips 40 --seed 11 --no-hand 4
   handcoach train-gestures train -o model
+  handcoach train-gestures train -o model_hog --hog-cell 8   # LBP + HOG
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
   handcoach evaluate-gestures model other_clips --report report
 """
@@ -37,6 +38,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="what cross-validation maximises: 'events' (F1 of the decoder's events "
                              "replayed on held-out clips; default) or 'frames' (balanced frame accuracy: "
                              "more detections, many more false alarms)")
+    parser.add_argument("--hog-cell", type=int, default=0, metavar="PX",
+                        help="append HOG of PX-pixel cells to the LBP histograms (8: fewer false "
+                             "alarms on held-out renders; default 0, LBP only)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random 'none' windows and solvers")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
@@ -57,8 +61,11 @@ def run(args) -> int:
         if args.k < 1:
             raise ValueError(f"--k must be >= 1. Got {args.k} instead.")
         recognizer = replace(recognizer, decoder={**recognizer.decoder, "k": args.k})
+    if args.hog_cell < 0:
+        raise ValueError(f"--hog-cell must be >= 0 (0: LBP only). Got {args.hog_cell} instead.")
     config = TrainConfig(recognizer=recognizer, n_splits=max(2, args.folds), frame_step=args.frame_step,
-                         seed=args.seed, select=args.select)
+                         seed=args.seed, select=args.select,
+                         lbp={"hog_cell": args.hog_cell} if args.hog_cell else {})
     model = train_model(clips, config, progress=not args.quiet)
     counts = model.info.get("clip_windows", [])
     k = 0

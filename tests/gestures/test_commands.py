@@ -41,3 +41,10 @@ def test_a_corrupt_video_in_the_folder_is_named(synth_clips, tmp_path, capsys):
     assert main(["train-gestures", str(folder), "-o", str(tmp_path / "m")]) == 2
     assert "c1.mkv" in capsys.readouterr().err
     assert not (tmp_path / "m").exists()
+
+
+def test_a_negative_hog_cell_is_a_one_line_error(synth_clips, tmp_path, capsys):
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--hog-cell", "-1"]) == 2
+    err = capsys.readouterr().err
+    assert "--hog-cell must be >= 0" in err and "Got -1" in err
+    assert not (tmp_path / "m").exists()

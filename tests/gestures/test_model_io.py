@@ -96,19 +96,27 @@ def test_a_model_saved_before_per_track_holds_keeps_decoding_the_best_track(synt
     assert type(GestureRecognizer(old).decoder) is HoldDecoder
 
 
-def test_a_model_saved_before_the_hog_setting_reads_lbp_histograms_only(synth_model, tmp_path):
+def test_a_model_with_hog_reloads_identically_and_one_saved_before_the_setting_reads_lbp_only(
+        synth_model, tmp_path):
     import copy
     import dataclasses
 
     from handcoach.gestures import LBPTransformer
 
-    assert synth_model.descriptor.hog_cell == 8  # train_model's default: LBP + HOG
+    assert synth_model.descriptor.hog_cell == 0  # train_model's default: LBP only
     side = synth_model.config.window_side
-    lbp = LBPTransformer(window_shape=(side, side)).fit(np.zeros((1, side * side), np.uint8))
+    hog = LBPTransformer(window_shape=(side, side), hog_cell=8).fit(np.zeros((1, side * side), np.uint8))
     clf = copy.deepcopy(synth_model.classifier)
-    clf.coef_ = clf.coef_[:, :lbp.n_output_features]
+    extra = hog.n_output_features - clf.coef_.shape[1]
+    clf.coef_ = np.hstack([clf.coef_, np.random.default_rng(0).normal(size=(len(clf.coef_), extra))])
     clf._prepare()
-    path = save_model(dataclasses.replace(synth_model, descriptor=lbp, classifier=clf), tmp_path / "old")
+    path = save_model(dataclasses.replace(synth_model, descriptor=hog, classifier=clf), tmp_path / "hog")
+    m = load_model(path)
+    assert m.descriptor.hog_cell == 8 and m.descriptor.n_output_features == hog.n_output_features
+    w = np.random.default_rng(1).integers(0, 256, (side, side)).astype(np.uint8)
+    np.testing.assert_array_equal(m.descriptor.describe(w), hog.describe(w))
+
+    path = save_model(synth_model, tmp_path / "old")
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files}
     header = json.loads(arrays["header"].tobytes())
@@ -118,4 +126,4 @@ def test_a_model_saved_before_the_hog_setting_reads_lbp_histograms_only(synth_mo
         np.savez(fh, **arrays)
     old = load_model(path)
     assert old.descriptor.hog_cell == 0
-    assert old.descriptor.n_output_features == lbp.n_output_features == clf.coef_.shape[1]
+    assert old.descriptor.n_output_features == synth_model.classifier.coef_.shape[1]
