@@ -79,18 +79,23 @@ def test_a_recogniser_takes_only_a_model():
         GestureRecognizer("model.npz")
 
 
+def _drop_header_field(path, section, key):
+    """Rewrite a saved model as a version without ``header[section][key]`` would have saved it."""
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(arrays["header"].tobytes())
+    del header[section][key]
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
 def test_a_model_saved_before_per_track_holds_keeps_decoding_the_best_track(synth_model, tmp_path):
     from handcoach.gestures import HoldDecoder, TrackHolds
 
     path = save_model(synth_model, tmp_path / "model")
     assert isinstance(GestureRecognizer(load_model(path)).decoder, TrackHolds)
-    with np.load(path) as z:
-        arrays = {k: z[k] for k in z.files}
-    header = json.loads(arrays["header"].tobytes())
-    del header["config"]["per_track_holds"]
-    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
-    with open(path, "wb") as fh:
-        np.savez(fh, **arrays)
+    _drop_header_field(path, "config", "per_track_holds")
     old = load_model(path)
     assert old.config.per_track_holds is False
     assert type(GestureRecognizer(old).decoder) is HoldDecoder
@@ -117,13 +122,7 @@ def test_a_model_with_hog_reloads_identically_and_one_saved_before_the_setting_r
     np.testing.assert_array_equal(m.descriptor.describe(w), hog.describe(w))
 
     path = save_model(synth_model, tmp_path / "old")
-    with np.load(path) as z:
-        arrays = {k: z[k] for k in z.files}
-    header = json.loads(arrays["header"].tobytes())
-    del header["descriptor"]["hog_cell"]
-    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
-    with open(path, "wb") as fh:
-        np.savez(fh, **arrays)
+    _drop_header_field(path, "descriptor", "hog_cell")
     old = load_model(path)
     assert old.descriptor.hog_cell == 0
     assert old.descriptor.n_output_features == synth_model.classifier.coef_.shape[1]
