@@ -199,14 +199,19 @@ class RBFFeatures:
         # of `_B`, `_G` and their outer product in one pass. Only when the state is far off the
         # grid (a dimension's memberships could underflow), not finite, or the grid is ragged
         # does it take the shifted, clipped path of `memberships`.
-        if not self._ragged:
-            out = np.empty(self.n_features)
-            if _kernels().rbf_into(x, self._B, self._G, self._mids, self._shift, self._lo_fast_a,
-                                   self._hi_fast_a, self._buf, out):
-                return out
+        out = np.empty(self.n_features)
+        if self._into(x, out):
+            return out
         if np.isnan(x).any():
             raise ValueError(f"RBFFeatures: the observation contains NaN: {x.tolist()}.")
         return self._outer(self.memberships(x))
+
+    def _into(self, x: np.ndarray, out: np.ndarray) -> bool:
+        """The compiled fast path for a clean ``(n_dims,)`` state, written into ``out``; False
+        (``out`` unspecified) off its domain, for NaN, or on a ragged grid."""
+        return not self._ragged and _kernels().rbf_into(
+            x, self._B, self._G, self._mids, self._shift, self._lo_fast_a, self._hi_fast_a,
+            self._buf, out)
 
     def _outer(self, m: np.ndarray) -> np.ndarray:
         f = m[0, : self.shape[0]]

@@ -168,7 +168,7 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
                                  float(features._shift)])
         self._bg = np.stack([features._B, features._G])
         self._dom = np.stack([features._mids, features._lo_fast_a, features._hi_fast_a])
-        self._scratch = np.empty_like(features._buf)
+        self._scratch = features._buf  # the features' own scratch (same thread, never both at once)
         self._values = np.empty(self.n_actions)
         self._compiled_features = not features._ragged  # ragged grids: numpy features only
 
@@ -260,15 +260,8 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
 
     def _fill(self, x: np.ndarray, out: np.ndarray) -> None:
         feats = self.features
-        if not (self._compiled_features and x.shape[0] == feats.n_dims and self._kernel().rbf_into(
-                x, self._bg[0], self._bg[1], self._dom[0], feats._shift, self._dom[1],
-                self._dom[2], self._scratch, out)):
+        if not (x.shape[0] == feats.n_dims and feats._into(x, out)):
             out[:] = feats(x)  # off the grid, ragged or malformed: the checked numpy path
-
-    @staticmethod
-    def _kernel():
-        """The compiled step (`handcoach.learning._compiled`), imported on first use."""
-        return _kernels()
 
     def values(self, obs) -> np.ndarray:
         """Q(s, a_i) for every level."""
@@ -308,7 +301,7 @@ class SARSALambda(RandomLearnerMixin, LearnerBase):
                 i = last[1]
             else:
                 i = nearest_level(self.actions, a)
-        step = self._kernel().sarsa_step
+        step = _kernels().sarsa_step
         params = self._params
         if terminated or next_obs is None:
             params[0] = 0.0
