@@ -21,6 +21,8 @@ MAX_FORCE = 10.0
 """Newtons for action +1 (the actuator gear in cartpole.xml)."""
 
 _mj_step = mujoco.mj_step  # bound once: step() runs hundreds of thousands of times a session
+# mj_step(m, d) without its nstep argument when one step will do: the binding's overload with
+# nstep costs ~2 us more a call (~15 % of the RK4 step itself).
 
 
 class CartPoleEnv(gym.Env):
@@ -132,7 +134,10 @@ class CartPoleEnv(gym.Env):
         if data is not self._views_of:  # views of ctrl/qpos/qvel: cheaper than the properties
             self._views_of, self._ctrl, self._qpos, self._qvel = data, data.ctrl, data.qpos, data.qvel
         self._ctrl[0] = u
-        _mj_step(self.model, data, self._n_substeps)
+        if self._n_substeps == 1:
+            _mj_step(self.model, data)
+        else:
+            _mj_step(self.model, data, self._n_substeps)
         x, theta = self._qpos.tolist()
         x_dot, theta_dot = self._qvel.tolist()
         terminated = x < -X_THRESHOLD or x > X_THRESHOLD or abs(theta) > self._fail_angle
