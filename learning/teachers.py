@@ -288,10 +288,16 @@ class SimulatedTeacher:
             ±1)`` while a reward/punishment key is held, else ``Signal(None, 0)``.
         """
         lo, hi = self.action_low, self.action_high
-        a_star = self.controller(obs)
         # Arrays index directly (np.ravel costs more than the rest of the step).
         a = float(action[0] if type(action) is np.ndarray and action.ndim == 1 else np.ravel(action)[0])
-        a_star = float(a_star[0] if type(a_star) is np.ndarray and a_star.ndim == 1 else np.ravel(a_star)[0])
+        # A controller with ``action_value(obs) -> float`` (`CartPoleLQR`) gives a* without
+        # building the array.
+        value_of = getattr(self.controller, "action_value", None)
+        if value_of is not None and type(obs) is np.ndarray and obs.ndim == 1:
+            a_star = value_of(obs)
+        else:
+            a_star = self.controller(obs)
+            a_star = float(a_star[0] if type(a_star) is np.ndarray and a_star.ndim == 1 else np.ravel(a_star)[0])
         a = lo if a < lo else hi if a > hi else a
         a_star = lo if a_star < lo else hi if a_star > hi else a_star
         times = self._times

@@ -57,6 +57,24 @@ def test_lqr_pushes_towards_the_side_the_pole_leans_and_is_clipped():
     assert out.shape == (1,) and out.dtype == np.float32 and out[0] == 1.0
 
 
+def test_lqr_action_value_is_the_float32_action_of_the_matmul_gain():
+    # The one-state path (Python floats) against the gain's matmul, rounded to the float32 the
+    # controller returns: equal on random states, clipped ones included.
+    lqr = CartPoleLQR()
+    states = np.random.default_rng(0).normal(size=(2000, 4)) * [1.0, 1.0, 0.3, 1.0]
+    for s in states:
+        u = -(lqr.K_ @ s)[0]
+        expected = np.float32(min(max(u, -1.0), 1.0))
+        assert lqr.action_value(s) == expected
+        assert lqr(s)[0] == expected and lqr(s).dtype == np.float32
+    assert lqr.action_value([0.0, 0.0, 1.0, 0.0]) == 1.0  # a list is taken too
+
+
+def test_lqr_action_value_names_a_state_of_the_wrong_shape():
+    with pytest.raises(ValueError, match=r"shape \(4,\). Got shape \(3,\)"):
+        CartPoleLQR().action_value(np.zeros(3))
+
+
 @pytest.mark.parametrize("seed", range(10) if FULL else range(2))
 def test_dribble_controller_walks_fast_and_keeps_the_ball_within_rho_max(seed):
     env = gym.make(sims.DRIBBLE_ID)
