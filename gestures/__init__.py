@@ -1,6 +1,6 @@
 """handcoach.gestures: frames -> gesture events (ROI, Kalman tracking, LBP, SVMs, decoder).
 
-Stages (each usable alone): `MotionROI`, `ColourEdgeROI`, `SkinBox` (roi), `HandTracker`
+Stages (each usable alone): `MotionROI`, `ColourEdgeROI`, `SkinBox`, `SkinHistogram` (roi), `HandTracker`
 (tracking), `LBPTransformer` (descriptor), `GestureSVMs` (classifier), `HoldDecoder` and
 `TrackHolds` (decoder).
 `HandFinder` and `GestureRecognizer` (pipeline) compose them; `GestureFeedbackPublisher`
@@ -20,7 +20,7 @@ from .pipeline import FrameResult, GestureRecognizer, HandFinder, HandObservatio
 from .publisher import GestureFeedbackPublisher
 from .recording import (Prompt, ScheduleConfig, open_camera, phase_at, prompt_schedule,
                         record_clip)
-from .roi import ColourEdgeROI, MotionROI, RoiResult, SkinBox, box_iou
+from .roi import ColourEdgeROI, MotionROI, RoiResult, SkinBox, SkinHistogram, box_iou
 from .tracking import HandTracker
 from .train import TrainConfig, collect_windows, train_model
 
@@ -42,6 +42,7 @@ __all__ = [
     "MotionROI",
     "ColourEdgeROI",
     "SkinBox",
+    "SkinHistogram",
     "RoiResult",
     "box_iou",
     "HandTracker",

@@ -171,6 +171,8 @@ class HandFinder:
         """Start a new stream (any frame size)."""
         self.motion.reset()
         self.edges.reset()
+        if self.skin is not None:
+            self.skin.reset()
         self.tracks: list[HandTracker] = []
         self.measured: set[int] = set()
         self._next_id = 0
@@ -230,6 +232,15 @@ class HandFinder:
                     tracks.append((tr.track_id, full, win))
         first = tracks[0] if tracks else (None, None, None)
         return HandObservation(self._to_frame(m.box), first[1], first[2], tracks)
+
+    def learn_skin(self, box) -> None:
+        """Teach `SkinBox`'s colour model (``config.skin["adaptive"]``) that the moving pixels
+        inside ``box`` (frame pixels, on the last frame) are hand — a track whose window read a
+        gesture. Without a colour model, nothing."""
+        if self.skin is None or box is None or self._frame is None:
+            return
+        k = self._scale
+        self.skin.learn(tuple(v * k for v in box))
 
     def _associate(self, boxes, t):
         """Greedy IoU assignment of candidate boxes to tracks (oldest first), then births."""
@@ -435,6 +446,8 @@ class GestureRecognizer:
                 label, score, _ = self.classify(win)
                 cache[tid] = (win, label, score)
             seen.append((tid, label, score))
+            if label != self._classifier.none_label:
+                self.finder.learn_skin(box)  # the hand's colour, for the skin stage
             if best is None or score > best[0]:
                 best = (score, label, box)
         self._cache = cache

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-__all__ = ["RoiResult", "MotionROI", "ArmCut", "ColourEdgeROI", "SkinBox", "box_iou"]
+__all__ = ["RoiResult", "MotionROI", "ArmCut", "ColourEdgeROI", "SkinBox", "SkinHistogram", "box_iou"]
 
 
 @dataclass
@@ -372,6 +372,117 @@ class ColourEdgeROI:
         return RoiResult((x, y, bw, bh), out, area)
 
 
+class SkinHistogram:
+    """The colour of one person's hand, learnt from the stream: a hue-saturation histogram.
+
+    A fixed chroma range misses a hand in dim light (8-bit chroma shrinks towards grey with the
+    light: on held-out renders at a fifth of the usual brightness, 3-6 % of the hand's moving
+    pixels were in range) and takes a skin-coloured face or poster for one. Like CamShift's
+    colour model, this one is learnt from the hand itself: `learn` adds the hue-saturation
+    histogram of pixels known to be hand (the moving pixels of a track whose window read a
+    gesture); `observe` keeps a histogram of whole frames. A pixel is hand where its colour is
+    more frequent among the hand's pixels than among the frame's (the ratio of the two
+    normalised histograms, each smoothed over neighbouring bins, is at least ``ratio``). Hue and
+    saturation, unlike YCrCb's chroma, do not shrink with the light.
+
+    Parameters
+    ----------
+    bins : (int, int), default=(30, 32)
+        Hue (OpenCV's 0-180) and saturation (0-256) bins.
+    decay : float, default=0.02
+        Each `learn` call first scales the hand histogram by ``1 - decay`` (the hand's colour
+        changes with the light; a wrong sample is forgotten); each `observe` call mixes the
+        frame's normalised histogram into the frame model with this weight.
+    min_samples : float, default=300
+        The model is `ready` once the (decayed) hand pixel count reaches this.
+    ratio : float, default=0.5
+        Smallest ``hand / (hand + frame)`` of the normalised histograms that counts as hand.
+
+    Examples
+    --------
+    >>> img = np.full((20, 20, 3), (200, 90, 40), np.uint8)      # a blue wall (BGR)
+    >>> img[5:15, 5:15] = (60, 90, 170)                          # a brown hand
+    >>> hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+    >>> model = SkinHistogram(min_samples=50)
+    >>> model.observe(hsv)
+    >>> hand = np.zeros((20, 20), np.uint8); hand[5:15, 5:15] = 255
+    >>> model.learn(hsv, hand)
+    >>> model.ready, int(cv2.countNonZero(model.mask(hsv)))
+    (True, 100)
+    """
+
+    def __init__(self, bins=(30, 32), decay=0.02, min_samples=300.0, ratio=0.5):
+        if (not isinstance(bins, (tuple, list)) or len(bins) != 2
+                or any(isinstance(b, bool) or not isinstance(b, (int, np.integer)) or not 2 <= b <= 256 for b in bins)):
+            raise ValueError(
+                f"The 'bins' parameter of SkinHistogram must be a pair of ints in [2, 256]. Got {bins!r} instead."
+            )
+        _check_number(decay, "decay", "SkinHistogram", 0.0, 1.0)
+        _check_number(min_samples, "min_samples", "SkinHistogram", 0.0)
+        _check_number(ratio, "ratio", "SkinHistogram", 0.0, 1.0)
+        self.bins = (int(bins[0]), int(bins[1]))
+        self.decay = float(decay)
+        self.min_samples = float(min_samples)
+        self.ratio = float(ratio)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the hand and the frames (a new stream, maybe a new person)."""
+        self._hand = np.zeros(self.bins, np.float64)
+        self._frame = None
+        self.samples = 0.0
+        self._table = None  # the hand/not-hand lookup of the current histograms (built on demand)
+
+    @property
+    def ready(self) -> bool:
+        """True once enough hand pixels were learnt for `mask` to be trusted."""
+        return self.samples >= self.min_samples and self._frame is not None
+
+    def _hist(self, hsv, mask):
+        h = cv2.calcHist([hsv], [0, 1], mask, list(self.bins), [0, 180, 0, 256])
+        return h.astype(np.float64)
+
+    def observe(self, hsv: np.ndarray) -> None:
+        """Mix one whole HSV frame ``(H, W, 3)`` uint8 into the frame model."""
+        h = self._hist(hsv, None)
+        h /= max(h.sum(), 1.0)
+        if self._frame is None:
+            self._frame = h
+        else:
+            self._frame *= 1.0 - self.decay
+            self._frame += self.decay * h
+        self._table = None
+
+    def learn(self, hsv: np.ndarray, mask: np.ndarray) -> None:
+        """Add the pixels of ``hsv`` where ``mask`` (uint8, 255) is set to the hand model."""
+        h = self._hist(hsv, mask)
+        n = float(h.sum())
+        if n == 0:
+            return
+        self._hand *= 1.0 - self.decay
+        self._hand += h
+        self.samples = self.samples * (1.0 - self.decay) + n
+        self._table = None
+
+    def table(self) -> np.ndarray:
+        """``bins`` float32 lookup: 255 where a colour counts as hand, else 0."""
+        if self._table is None:
+            # neighbouring bins share mass: a hand seen under one light is found under the next
+            hand = cv2.GaussianBlur(self._hand, (3, 3), 0, borderType=cv2.BORDER_REPLICATE)
+            frame = cv2.GaussianBlur(self._frame, (3, 3), 0, borderType=cv2.BORDER_REPLICATE)
+            hand = hand / max(hand.sum(), 1e-12)
+            frame = frame / max(frame.sum(), 1e-12)
+            p = hand / np.maximum(hand + frame, 1e-12)
+            self._table = np.where((p >= self.ratio) & (hand > 0), 255.0, 0.0).astype(np.float32)
+        return self._table
+
+    def mask(self, hsv: np.ndarray) -> np.ndarray:
+        """``(H, W)`` uint8: 255 where the pixel's colour counts as hand (all 0 before `ready`)."""
+        if not self.ready:
+            return np.zeros(hsv.shape[:2], np.uint8)
+        return cv2.calcBackProject([hsv], [0, 1], self.table(), [0, 180, 0, 256], 1)
+
+
 class SkinBox:
     """Cut a tracked box down to the hand: the largest skin-coloured moving region inside it.
 
@@ -392,6 +503,16 @@ class SkinBox:
         (a gloved hand, a grey frame: no colour to go by).
     min_pixels : int, default=10
         ... and at least this many.
+    adaptive : dict or None, default=None
+        Keyword parameters of a `SkinHistogram` that learns this stream's hand colour from
+        `learn` (the recogniser passes the tracks whose windows read a gesture) and, once
+        ready, replaces the fixed range; None: the fixed range only.
+    join : float, default=0
+        Skin regions whose boxes come within ``join`` times the largest region's side of it
+        join its box (a finger the mask cut off the palm); 0: the largest region alone.
+    keep_fraction : float, default=1
+        A box whose moving pixels are at least this fraction skin is kept whole (it is mostly
+        hand: cutting it would only lose the fingers the mask missed); 1: always cut.
 
     Examples
     --------
@@ -403,7 +524,8 @@ class SkinBox:
     (20, 10, 20, 20)
     """
 
-    def __init__(self, cr=(135, 180), cb=(70, 135), min_fraction=0.1, min_pixels=10):
+    def __init__(self, cr=(135, 180), cb=(70, 135), min_fraction=0.1, min_pixels=10, adaptive=None,
+                 join=0.0, keep_fraction=1.0):
         for name, pair in (("cr", cr), ("cb", cb)):
             if (not isinstance(pair, (tuple, list)) or len(pair) != 2
                     or any(isinstance(v, bool) or not isinstance(v, (int, float, np.number)) for v in pair)
@@ -414,26 +536,67 @@ class SkinBox:
                 )
         _check_number(min_fraction, "min_fraction", "SkinBox", 0.0, 1.0)
         _check_number(min_pixels, "min_pixels", "SkinBox", 1, integer=True)
+        if adaptive is not None and not isinstance(adaptive, dict):
+            raise ValueError(
+                f"The 'adaptive' parameter of SkinBox must be a dict of SkinHistogram parameters or "
+                f"None. Got {adaptive!r} instead."
+            )
+        _check_number(join, "join", "SkinBox", 0.0, 10.0)
+        _check_number(keep_fraction, "keep_fraction", "SkinBox", 0.0, 1.0)
         self.cr = tuple(cr)
         self.cb = tuple(cb)
         self.min_fraction = min_fraction
         self.min_pixels = min_pixels
+        self.adaptive = adaptive
+        self.join = join
+        self.keep_fraction = keep_fraction
+        self.model = SkinHistogram(**adaptive) if adaptive is not None else None
         self._lo = np.array([0, cr[0], cb[0]], np.uint8)
         self._hi = np.array([255, cr[1], cb[1]], np.uint8)
         self._hand = None  # skin-coloured moving pixels of the prepared frame
         self._moving = None
+        self._hsv = None
+
+    def reset(self) -> None:
+        """Forget the learnt hand colour (a new stream)."""
+        if self.model is not None:
+            self.model.reset()
+        self._hand = self._moving = self._hsv = None
 
     def prepare(self, frame: np.ndarray, moving: np.ndarray) -> None:
         """Find the skin-coloured moving pixels of one frame, for the `cut` calls that follow.
 
         ``frame`` is BGR ``(H, W, 3)`` uint8 (a grey frame: no colour, `cut` keeps the boxes),
-        ``moving`` the ``(H, W)`` moving mask (255 = moving)."""
+        ``moving`` the ``(H, W)`` moving mask (255 = moving). With ``adaptive``, the colour model
+        sees the frame, and once it is `SkinHistogram.ready` its hand colours replace the fixed
+        range."""
         self._moving = moving
         if frame.ndim != 3:
-            self._hand = None
+            self._hand = self._hsv = None
             return
+        if self.model is not None:
+            self._hsv = cv2.cvtColor(frame, cv2.COLOR_BGR2HSV)
+            self.model.observe(self._hsv)
+            if self.model.ready:
+                self._hand = cv2.bitwise_and(moving, self.model.mask(self._hsv))
+                return
         skin = cv2.inRange(cv2.cvtColor(frame, cv2.COLOR_BGR2YCrCb), self._lo, self._hi)
         self._hand = cv2.bitwise_and(moving, skin)
+
+    def learn(self, box) -> None:
+        """Teach the colour model the moving pixels inside ``box`` of the `prepare`-d frame (a
+        hand: a track whose window read a gesture). Without ``adaptive``, nothing."""
+        if self.model is None or self._hsv is None or box is None:
+            return
+        h, w = self._moving.shape
+        x, y, bw, bh = box
+        x0, y0 = max(int(np.floor(x)), 0), max(int(np.floor(y)), 0)
+        x1, y1 = min(int(np.ceil(x + bw)), w), min(int(np.ceil(y + bh)), h)
+        if x1 <= x0 or y1 <= y0:
+            return
+        mask = np.zeros((h, w), np.uint8)
+        mask[y0:y1, x0:x1] = self._moving[y0:y1, x0:x1]
+        self.model.learn(self._hsv, mask)
 
     def cut(self, box):
         """The hand's box ``(x, y, w, h)`` inside ``box`` on the `prepare`-d frame, or ``box``."""
@@ -447,13 +610,27 @@ class SkinBox:
             return box
         hand = self._hand[y0:y1, x0:x1]
         n = cv2.countNonZero(hand)
-        if n < self.min_pixels or n < self.min_fraction * cv2.countNonZero(self._moving[y0:y1, x0:x1]):
+        m = cv2.countNonZero(self._moving[y0:y1, x0:x1])
+        if n < self.min_pixels or n < self.min_fraction * m:
             return box
+        if self.keep_fraction < 1.0 and n >= self.keep_fraction * m:
+            return box  # the box is mostly hand already: a cut would only lose fingers
         # outer contours rather than connectedComponentsWithStats: a third of the time, and the
         # same boxes on the held-out renders (the area of the outline ranks the regions)
         outlines, _ = cv2.findContours(hand, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         largest = max(outlines, key=lambda c: (cv2.contourArea(c), len(c)))
         sx, sy, sw, sh = cv2.boundingRect(largest)
+        if self.join > 0 and len(outlines) > 1:
+            # a finger the mask cut off the palm: regions near the largest join its box
+            gap = self.join * max(sw, sh)
+            ax0, ay0, ax1, ay1 = sx, sy, sx + sw, sy + sh
+            for c in outlines:
+                cx, cy, cw, ch = cv2.boundingRect(c)
+                if (cx <= sx + sw + gap and cx + cw >= sx - gap
+                        and cy <= sy + sh + gap and cy + ch >= sy - gap):
+                    ax0, ay0 = min(ax0, cx), min(ay0, cy)
+                    ax1, ay1 = max(ax1, cx + cw), max(ay1, cy + ch)
+            sx, sy, sw, sh = ax0, ay0, ax1 - ax0, ay1 - ay0
         return (x0 + sx, y0 + sy, sw, sh)
 
     def __call__(self, frame: np.ndarray, moving: np.ndarray, box):

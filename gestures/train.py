@@ -136,10 +136,16 @@ def _collect(clips, config, progress=None):
             if progress is not None:
                 progress.update(1)
             gesture = ann.gesture_at(i) if ann is not None else None
+            box = boxes.get(i) if gesture is not None else None
+            if gesture is not None:
+                # the recogniser teaches its skin colour model the tracks that read a gesture;
+                # here, the tracks on the hand (as the recogniser would, were it right)
+                for _, tbox, _ in obs.tracks:
+                    if (box is None and len(obs.tracks) == 1) or box_iou(tbox, box) >= config.min_overlap:
+                        finder.learn_skin(tbox)
             if i % config.frame_step:
                 continue
             if gesture is not None:
-                box = boxes.get(i)
                 if box is not None:
                     add(finder.window(box, restrict=False), gesture)
                 for tid, tbox, win in obs.tracks:

@@ -1,7 +1,8 @@
+import cv2
 import numpy as np
 import pytest
 
-from handcoach.gestures import ColourEdgeROI, MotionROI, SkinBox, box_iou
+from handcoach.gestures import ColourEdgeROI, MotionROI, SkinBox, SkinHistogram, box_iou
 
 import synth
 
@@ -153,3 +154,77 @@ def test_skin_box_prepares_a_frame_once_for_the_boxes_of_all_its_tracks():
     assert sb.cut((55, 0, 20, 12)) == (60, 2, 10, 6)
     sb.prepare(frame[:, :, 0].copy(), moving)               # a grey frame: boxes kept
     assert sb.cut((20, 10, 20, 50)) == (20, 10, 20, 50)
+
+
+def _dim_hand_and_sleeve():
+    """A hand in dim light, too grey for the fixed chroma range (Cr 132 < 135), on a blue
+    sleeve, before a grey wall; both move."""
+    frame = np.full((60, 80, 3), 50, np.uint8)
+    frame[10:30, 20:40] = (20, 24, 32)     # the hand (BGR): hue 10, saturation 95, value 32
+    frame[30:60, 24:36] = (90, 30, 20)     # the sleeve
+    moving = np.zeros((60, 80), np.uint8)
+    moving[10:60, 20:40] = 255
+    return frame, moving
+
+
+def test_skin_histogram_finds_exactly_the_colours_it_learnt_from_the_hand():
+    frame, _ = _dim_hand_and_sleeve()
+    hsv = cv2.cvtColor(frame, cv2.COLOR_BGR2HSV)
+    model = SkinHistogram(min_samples=400)
+    model.observe(hsv)
+    hand = np.zeros((60, 80), np.uint8)
+    hand[10:30, 20:40] = 255
+    assert not model.ready and cv2.countNonZero(model.mask(hsv)) == 0
+    model.learn(hsv, hand)
+    assert model.ready and model.samples == 400
+    np.testing.assert_array_equal(model.mask(hsv), hand)   # not the sleeve, not the wall
+    model.reset()
+    assert not model.ready and model.samples == 0
+
+
+def test_skin_histogram_forgets_old_samples_at_its_decay_rate():
+    frame, _ = _dim_hand_and_sleeve()
+    hsv = cv2.cvtColor(frame, cv2.COLOR_BGR2HSV)
+    model = SkinHistogram(decay=0.5, min_samples=1)
+    model.observe(hsv)
+    one = np.zeros((60, 80), np.uint8)
+    one[10:12, 20:22] = 255                # 4 hand pixels a call
+    for _ in range(3):
+        model.learn(hsv, one)
+    assert model.samples == 4 * (0.25 + 0.5 + 1)
+
+
+def test_adaptive_skin_box_finds_a_dim_hand_once_it_learnt_its_colour():
+    frame, moving = _dim_hand_and_sleeve()
+    box = (20, 10, 20, 50)
+    fixed = SkinBox()
+    assert fixed(frame, moving, box) == box            # the fixed range sees no skin
+    skin = SkinBox(adaptive={"min_samples": 100})
+    skin.prepare(frame, moving)
+    assert skin.cut(box) == box                        # nothing learnt yet: the fixed range
+    skin.learn((20, 10, 20, 20))                       # a track on the hand read a gesture
+    skin.prepare(frame, moving)
+    assert skin.cut(box) == (20, 10, 20, 20)           # the hand, without its sleeve
+    skin.reset()
+    skin.prepare(frame, moving)
+    assert skin.cut(box) == box
+
+
+def test_skin_box_join_keeps_a_finger_the_mask_cut_off_the_palm():
+    frame, moving = _hand_and_sleeve()
+    frame[4:9, 30:34] = (80, 130, 200)     # a raised finger, one pixel above the palm
+    moving[4:9, 30:34] = 255
+    box = (18, 2, 24, 58)
+    assert SkinBox()(frame, moving, box) == (20, 10, 20, 20)
+    assert SkinBox(join=0.25)(frame, moving, box) == (20, 4, 20, 26)
+    with pytest.raises(ValueError, match="'adaptive' parameter of SkinBox"):
+        SkinBox(adaptive=3)
+    with pytest.raises(ValueError, match="'bins' parameter of SkinHistogram"):
+        SkinHistogram(bins=(30,))
+
+
+def test_skin_box_keeps_a_box_that_is_mostly_skin_whole():
+    frame, moving = _hand_and_sleeve()     # 400 hand pixels, 360 sleeve pixels moving
+    box = (20, 10, 20, 50)
+    assert SkinBox(keep_fraction=0.5)(frame, moving, box) == box
+    assert SkinBox(keep_fraction=0.6)(frame, moving, box) == (20, 10, 20, 20)
