@@ -25,6 +25,8 @@ import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.utils.validation import check_is_fitted, validate_data
 
+from . import _lbp
+
 __all__ = ["LBPTransformer", "lbp_bins"]
 
 _METHODS = ("uniform", "nri_uniform", "default", "ror")
@@ -146,6 +148,16 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
         self._area = np.bincount(self._cell, minlength=self._n_cells).astype(np.float64)
         # One bincount over (cell, code) pairs gives every cell's histogram at once.
         self._offset = self._cell * self._bins
+        # The compiled LBP (`_lbp`, scikit-image's codes) with its tables for this window shape.
+        self._hist = np.empty(self._n_cells * self._bins)
+        self._area_per_bin = np.repeat(self._area, self._bins)
+        self._lbp = None
+        if int(self.P) <= _lbp.MAX_P:
+            rows_, drs, cols_, dcs, pad = _lbp.neighbour_tables((h, w), int(self.P), float(self.R))
+            self._lbp = (np.zeros((h + 2 * pad, w + 2 * pad)), rows_, drs, cols_, dcs, pad,
+                         _lbp.code_table(int(self.P), self.method), self._offset.astype(np.int64),
+                         np.empty(h * w, np.int64))
+            self._describe_lbp(np.ones((h, w), np.uint8))  # compiled (or loaded) now, not mid-stream
         self._hog = None
         c = int(self.hog_cell)
         if c:
@@ -188,16 +200,31 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
         blocks /= np.sqrt(np.einsum("ijk,ijk->ij", blocks, blocks) + 1e-3)[:, :, None]
         return blocks.ravel()
 
+    def _describe_lbp(self, window: np.ndarray) -> np.ndarray:
+        """The per-cell LBP code counts of one window of ``window_shape_`` (a fresh array)."""
+        hist = self._hist
+        if self._lbp is None:  # more neighbours than the compiled path takes: scikit-image itself
+            from skimage.feature import local_binary_pattern
+
+            codes = local_binary_pattern(window, self.P, self.R, self.method).astype(np.intp).ravel()
+            idx = self._offset + codes
+            if self.mask_zero:
+                idx = idx[window.ravel() != 0]
+            return np.bincount(idx, minlength=hist.size).astype(np.float64)
+        padded, rows, drs, cols, dcs, pad, table, offset, bits = self._lbp
+        _lbp.lbp_histograms(window, padded, rows, drs, cols, dcs, pad, table, offset,
+                            bool(self.mask_zero), bits, hist)
+        return hist.copy()
+
     def describe(self, window: np.ndarray) -> np.ndarray:
         """Features of one clean window ``(h, w)`` uint8 (no validation: the pipeline's fast path)."""
-        from skimage.feature import local_binary_pattern
-
-        codes = local_binary_pattern(window, self.P, self.R, self.method).astype(np.intp).ravel()
-        idx = self._offset + codes
-        if self.mask_zero:
-            idx = idx[window.ravel() != 0]
-        hist = np.bincount(idx, minlength=self._n_cells * self._bins).astype(np.float64)
-        hist /= np.repeat(self._area, self._bins)
+        if window.shape != self.window_shape_:
+            raise ValueError(
+                f"LBPTransformer.describe: a window of shape {window.shape}; this transformer was "
+                f"fitted on windows of shape {self.window_shape_}."
+            )
+        hist = self._describe_lbp(window)
+        hist /= self._area_per_bin
         np.sqrt(hist, out=hist)
         if self._hog is None:
             return hist
@@ -222,6 +249,19 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
                 img = np.array(row.reshape(self.window_shape_), dtype=np.uint8 if integral else np.float64)
                 out[i] = self.describe(img)
         return out
+
+    def __getstate__(self):
+        # The compiled path's scratch buffers are rebuilt on unpickling, not carried: an
+        # unpickled copy (from a read-only memmap, say) must own writable ones.
+        state = dict(super().__getstate__())  # a copy: object's is the live __dict__
+        for name in ("_lbp", "_hist"):
+            state.pop(name, None)
+        return state
+
+    def __setstate__(self, state):
+        super().__setstate__(state)
+        if hasattr(self, "window_shape_"):
+            self._prepare()
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
