@@ -18,6 +18,11 @@ from handcoach.gestures.roi import _check_number, box_iou
 
 __all__ = ["HandTracker"]
 
+_DIAG4 = np.arange(4)
+# kron(q (2x2), diag(d) (4x4)): entry (a, b, k) of q[a, b] * d[k] sits at (4a + k, 4b + k)
+_KRON_ROWS = (4 * np.arange(2)[:, None, None] + _DIAG4[None, None, :] + 0 * np.arange(2)[None, :, None]).ravel()
+_KRON_COLS = (4 * np.arange(2)[None, :, None] + _DIAG4[None, None, :] + 0 * np.arange(2)[:, None, None]).ravel()
+
 
 class HandTracker:
     """Kalman-filtered hand box.
@@ -101,13 +106,19 @@ class HandTracker:
     def _set_noise(self, dt):
         kf = self._kf
         s = max(float(kf.x[2, 0]), float(kf.x[3, 0]), 1.0)
-        for i in range(4):
-            kf.F[i, i + 4] = dt
+        kf.F[_DIAG4, _DIAG4 + 4] = dt
         # Discrete white-noise acceleration per coordinate, [[dt^4/4, dt^3/2], [dt^3/2, dt^2]],
-        # laid out over (positions, velocities) by a Kronecker product.
+        # laid out over (positions, velocities) as the Kronecker product kron(q, diag(d)) —
+        # written into Q's 16 non-zero entries directly (np.kron's own cost was most of the
+        # tracker's per-frame time; the products are the same, bit for bit)
         q = np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
-        kf.Q = np.kron(q, np.diag(self._noise_var * s * s))
-        kf.R = np.eye(4) * (self.measurement_noise * s) ** 2
+        d = self._noise_var * s * s
+        Q = np.zeros((8, 8))
+        Q[_KRON_ROWS, _KRON_COLS] = (q[:, :, None] * d).ravel()
+        kf.Q = Q
+        R = np.zeros((4, 4))
+        R[_DIAG4, _DIAG4] = (self.measurement_noise * s) ** 2
+        kf.R = R
 
     def update(self, box, t: float):
         """Advance to time ``t`` and fuse the ROI ``box`` (or None when the ROI found nothing).
