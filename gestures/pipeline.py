@@ -59,10 +59,15 @@ class RecognizerConfig:
     per_track_holds: bool = True
     """One hold decoder per track (`TrackHolds`); False: one decoder fed the best-scoring
     track's label on each frame (models written before this setting existed)."""
-    skin: dict | None = field(default_factory=dict)
+    skin: dict | None = field(default_factory=lambda: {"adaptive": {}})
     """Keyword parameters of `SkinBox`, which cuts the ROI's boxes (before tracking) and the
     tracked boxes (before the window) down to their largest skin-coloured moving region;
-    None: the boxes as they are (models written before this setting existed)."""
+    None: the boxes as they are (models written before this setting existed). By default the
+    skin colour is learnt per stream (``adaptive``: `SkinHistogram`, from the tracks whose
+    windows read a gesture) and replaces the fixed chroma range once learnt. Measured on the
+    held-out renders (issue 5; `train-gestures` on 40 clips, two test sets of other subjects and
+    rooms): detection 49.5 % / 60.5 % -> 62.1 % / 62.0 %, false alarms 2.53 / 4.32 -> 2.11 /
+    3.78 per minute against the fixed range alone (``{}``, models written before)."""
 
     def __post_init__(self):
         if isinstance(self.working_width, bool) or not isinstance(self.working_width, int) or self.working_width < 16:

@@ -198,15 +198,23 @@ class MotionROI:
         areas = stats[1:, cv2.CC_STAT_AREA]
         order = np.argsort(-areas, kind="stable")[: self.max_candidates] + 1
         out = []
+        H, W = fg.shape
         for i in order:
             if stats[i, cv2.CC_STAT_AREA] < min_area:
                 break
-            blob = cv2.compare(labels, int(i), cv2.CMP_EQ)
+            # the blob's own box and a ring of one pixel (the same distance transform inside as
+            # on the whole frame): the arm cut's pixel work on a blob, not on the frame
+            x, y, bw, bh = (int(v) for v in stats[i, :4])
+            x0, y0, x1, y1 = max(x - 1, 0), max(y - 1, 0), min(x + bw + 1, W), min(y + bh + 1, H)
+            part = cv2.compare(labels[y0:y1, x0:x1], int(i), cv2.CMP_EQ)
+            blob = np.zeros((H, W), np.uint8)
             if self._arm is not None:
-                box, blob = self._arm(blob)
-                out.append(RoiResult(box, blob, int(cv2.countNonZero(blob))))
+                box, part = self._arm._cut(part, x0, y0, H, W)
+                blob[y0:y1, x0:x1] = part
+                out.append(RoiResult(box, blob, int(cv2.countNonZero(part))))
             else:
-                out.append(RoiResult(tuple(int(v) for v in stats[i, :4]), blob, int(stats[i, cv2.CC_STAT_AREA])))
+                blob[y0:y1, x0:x1] = part
+                out.append(RoiResult((x, y, bw, bh), blob, int(stats[i, cv2.CC_STAT_AREA])))
         if not out:
             return RoiResult(None, np.zeros_like(fg), 0, [])
         first = out[0]
@@ -247,10 +255,16 @@ class ArmCut:
 
     def __call__(self, blob: np.ndarray):
         """``(box, mask)`` of the hand part of the binary ``blob`` (one component, 255)."""
-        h, w = blob.shape
-        ys, xs = np.nonzero(blob)
-        if len(xs) == 0:
+        return self._cut(blob, 0, 0, *blob.shape)
+
+    def _cut(self, blob, ox, oy, h, w):
+        """`__call__` on ``blob``, the part at ``(ox, oy)`` of an ``h x w`` frame (the blob's
+        box with a ring of one background pixel where the frame has room): the box in frame
+        pixels, the mask of ``blob``'s shape."""
+        ys0, xs0 = np.nonzero(blob)
+        if len(xs0) == 0:
             return None, blob
+        xs, ys = xs0 + ox, ys0 + oy
         on_border = (xs == 0) | (ys == 0) | (xs == w - 1) | (ys == h - 1)
         if np.count_nonzero(on_border) < self.min_border:
             return _box_of(xs, ys), blob
@@ -264,12 +278,12 @@ class ArmCut:
         pmax = float(proj.max())
         dist = cv2.distanceTransform(blob, cv2.DIST_L2, 3)
         far_half = proj >= pmax / 2
-        r = float(dist[ys[far_half], xs[far_half]].max())
+        r = float(dist[ys0[far_half], xs0[far_half]].max())
         keep = proj >= pmax - self.length * r
         if keep.all():
             return _box_of(xs, ys), blob
         hand = np.zeros_like(blob)
-        hand[ys[keep], xs[keep]] = 255
+        hand[ys0[keep], xs0[keep]] = 255
         return _box_of(xs[keep], ys[keep]), hand
 
 
@@ -397,6 +411,14 @@ class SkinHistogram:
         The model is `ready` once the (decayed) hand pixel count reaches this.
     ratio : float, default=0.5
         Smallest ``hand / (hand + frame)`` of the normalised histograms that counts as hand.
+    hue : (low, high) or None, default=(170, 25)
+        Only pixels of a hue in this range (OpenCV's 0-180; ``low > high`` wraps through red)
+        and of saturation at least ``min_saturation`` are learnt: the moving pixels of a hand's
+        box include its sleeve. None: every pixel given. Skin hues stay in this range in dim
+        light (held-out renders, issue 5: 73-97 % of the hand's moving pixels, 27-66 % of other
+        movers'); learning every pixel found the hand less often.
+    min_saturation : int, default=30
+        See ``hue``.
 
     Examples
     --------
@@ -411,7 +433,8 @@ class SkinHistogram:
     (True, 100)
     """
 
-    def __init__(self, bins=(30, 32), decay=0.02, min_samples=300.0, ratio=0.5):
+    def __init__(self, bins=(30, 32), decay=0.02, min_samples=300.0, ratio=0.5, hue=(170, 25),
+                 min_saturation=30):
         if (not isinstance(bins, (tuple, list)) or len(bins) != 2
                 or any(isinstance(b, bool) or not isinstance(b, (int, np.integer)) or not 2 <= b <= 256 for b in bins)):
             raise ValueError(
@@ -420,6 +443,15 @@ class SkinHistogram:
         _check_number(decay, "decay", "SkinHistogram", 0.0, 1.0)
         _check_number(min_samples, "min_samples", "SkinHistogram", 0.0)
         _check_number(ratio, "ratio", "SkinHistogram", 0.0, 1.0)
+        if hue is not None and (not isinstance(hue, (tuple, list)) or len(hue) != 2 or any(
+                isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= v <= 180 for v in hue)):
+            raise ValueError(
+                f"The 'hue' parameter of SkinHistogram must be None or a (low, high) pair of ints in "
+                f"[0, 180]. Got {hue!r} instead."
+            )
+        _check_number(min_saturation, "min_saturation", "SkinHistogram", 0, 255, integer=True)
+        self.hue = None if hue is None else (int(hue[0]), int(hue[1]))
+        self.min_saturation = int(min_saturation)
         self.bins = (int(bins[0]), int(bins[1]))
         self.decay = float(decay)
         self.min_samples = float(min_samples)
@@ -454,7 +486,17 @@ class SkinHistogram:
         self._table = None
 
     def learn(self, hsv: np.ndarray, mask: np.ndarray) -> None:
-        """Add the pixels of ``hsv`` where ``mask`` (uint8, 255) is set to the hand model."""
+        """Add the pixels of ``hsv`` where ``mask`` (uint8, 255) is set to the hand model (those
+        of the ``hue`` range, if one is given)."""
+        if self.hue is not None:
+            lo, hi = self.hue
+            s = self.min_saturation
+            if lo <= hi:
+                prior = cv2.inRange(hsv, (lo, s, 0), (hi, 255, 255))
+            else:
+                prior = cv2.bitwise_or(cv2.inRange(hsv, (lo, s, 0), (180, 255, 255)),
+                                       cv2.inRange(hsv, (0, s, 0), (hi, 255, 255)))
+            mask = cv2.bitwise_and(mask, prior)
         h = self._hist(hsv, mask)
         n = float(h.sum())
         if n == 0:

@@ -114,6 +114,8 @@ def test_a_configuration_saved_before_the_skin_setting_keeps_the_whole_tracked_b
     old = RecognizerConfig.from_dict({k: v for k, v in RecognizerConfig().to_dict().items() if k != "skin"})
     assert old.skin is None and HandFinder(old).skin is None
     new = RecognizerConfig.from_dict(RecognizerConfig().to_dict())
-    assert new.skin == {} and HandFinder(new).skin is not None
+    assert new.skin == {"adaptive": {}} and HandFinder(new).skin.model is not None
+    fixed = RecognizerConfig.from_dict({**RecognizerConfig().to_dict(), "skin": {}})
+    assert HandFinder(fixed).skin.model is None   # a model written with the fixed range only
     with pytest.raises(ValueError, match="'skin' field"):
         RecognizerConfig(skin=[1, 2])

@@ -228,3 +228,20 @@ def test_skin_box_keeps_a_box_that_is_mostly_skin_whole():
     box = (20, 10, 20, 50)
     assert SkinBox(keep_fraction=0.5)(frame, moving, box) == box
     assert SkinBox(keep_fraction=0.6)(frame, moving, box) == (20, 10, 20, 20)
+
+
+def test_skin_histogram_with_a_hue_range_learns_the_hand_but_not_its_sleeve():
+    frame, moving = _dim_hand_and_sleeve()
+    hsv = cv2.cvtColor(frame, cv2.COLOR_BGR2HSV)
+    hand = np.zeros((60, 80), np.uint8)
+    hand[10:30, 20:40] = 255
+    sleeve = np.zeros((60, 80), np.uint8)
+    sleeve[30:60, 24:36] = 255
+    # (the wall moving beside the sleeve is learnt too, but is more frequent in the frame)
+    for hue, expected in ((None, hand | sleeve), ((170, 25), hand)):
+        model = SkinHistogram(min_samples=1, hue=hue)
+        model.observe(hsv)
+        model.learn(hsv, moving)           # the whole moving box: hand and sleeve
+        np.testing.assert_array_equal(model.mask(hsv), expected)
+    with pytest.raises(ValueError, match="'hue' parameter of SkinHistogram"):
+        SkinHistogram(hue=(170, 200))
