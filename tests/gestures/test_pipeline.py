@@ -86,7 +86,7 @@ def test_iter_capture_refuses_a_capture_that_did_not_open(tmp_path):
         next(iter_capture(cv2.VideoCapture(str(tmp_path / "missing.mkv"))))
 
 
-def _hand_with_sleeve(n=30, size=(160, 120)):
+def _hand_with_sleeve(n=30, size=(160, 120), hand=(80, 130, 200)):
     """A skin-coloured hand on a blue sleeve that moves with it (not reaching any border, so
     `ArmCut` cannot tell them apart); returns the frames and the hand's boxes."""
     w, h = size
@@ -96,7 +96,7 @@ def _hand_with_sleeve(n=30, size=(160, 120)):
         img = bg.copy()
         x = 40 + min(i, 15) * 2  # moves in, then holds still
         img[40:100, x + 4:x + 20] = (160, 60, 40)   # the sleeve, below the hand
-        img[20:44, x:x + 24] = (80, 130, 200)        # the hand
+        img[20:44, x:x + 24] = hand                  # the hand
         frames.append(img)
         boxes.append((x, 20, 24, 24))
     return frames, boxes
@@ -108,6 +108,24 @@ def test_the_window_box_covers_the_hand_and_not_the_sleeve_it_moves_with():
         obs = _track(frames, HandFinder(config))
         ious = [box_iou(o.box, b) for o, b in zip(obs[15:], boxes[15:])]
         assert low <= min(ious) and max(ious) <= high, (config.skin, ious)
+
+
+def test_a_dim_hand_is_cut_from_its_sleeve_once_its_colour_is_learnt():
+    # too grey for the fixed chroma range (Cr 132 < 135): only the learnt colour finds it
+    frames, boxes = _hand_with_sleeve(n=40, hand=(20, 24, 32))
+    for config, low, high in ((RecognizerConfig(), 0.8, 1.0), (RecognizerConfig(skin={}), 0.0, 0.5)):
+        finder = HandFinder(config)
+        obs = []
+        for i, f in enumerate(frames):
+            obs.append(finder(f, i / 30))
+            if obs[-1].box is not None and i < 20:
+                finder.learn_skin(boxes[i])  # as when the hand's window read a gesture
+        ious = [box_iou(o.box, b) for o, b in zip(obs[30:], boxes[30:])]
+        assert low <= min(ious) and max(ious) <= high, (config.skin, ious)
+        if finder.skin.model is not None:
+            assert finder.skin.model.ready
+            finder.reset()  # a new stream, maybe another person
+            assert not finder.skin.model.ready
 
 
 def test_a_configuration_saved_before_the_skin_setting_keeps_the_whole_tracked_box():
