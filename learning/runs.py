@@ -213,6 +213,7 @@ def run_sessions(sessions: Sequence[PlannedSession], out, *, channels: dict[str,
              for s in pending]
     cost = {s.key: s.cost for s in pending}
     t0 = time.perf_counter()
+    ticks0 = _cpu_ticks()
     bar = None
     if progress and pending:
         from tqdm.auto import tqdm
@@ -239,7 +240,7 @@ def run_sessions(sessions: Sequence[PlannedSession], out, *, channels: dict[str,
         if bar is not None:
             bar.close()
     info = {"planned": len(sessions), "kept": kept, "ran": len(pending), "wall_s": time.perf_counter() - t0,
-            "cpu_s": cpu}
+            "cpu_s": cpu, "steal": _steal_fraction(ticks0, _cpu_ticks())}
     if failures:
         first = failures[0]
         names = ", ".join(str(out / "sessions" / f["key"]) for f in failures[:5])
@@ -251,6 +252,29 @@ def run_sessions(sessions: Sequence[PlannedSession], out, *, channels: dict[str,
         error.run = info
         raise error
     return info
+
+
+def _cpu_ticks() -> tuple[int, int] | None:
+    """``(all, steal)`` CPU ticks of the machine so far (Linux's /proc/stat), or None elsewhere.
+
+    Steal is the time the hypervisor gave this virtual machine's CPUs to other guests: on a
+    shared VM it decides wall times as much as the code does, so a run reports it."""
+    try:
+        with open("/proc/stat", encoding="ascii") as fh:
+            fields = fh.readline().split()
+        if fields[0] != "cpu":
+            return None
+        ticks = [int(v) for v in fields[1:9]]  # user nice system idle iowait irq softirq steal
+    except (OSError, ValueError, IndexError):
+        return None
+    return sum(ticks), ticks[7]
+
+
+def _steal_fraction(start, end) -> float | None:
+    """The fraction of the machine's CPU time stolen between two `_cpu_ticks` readings."""
+    if start is None or end is None or end[0] <= start[0]:
+        return None
+    return (end[1] - start[1]) / (end[0] - start[0])
 
 
 def _log_timing(out: Path, result: dict) -> None:

@@ -296,7 +296,7 @@ def write_table1(out, sessions: Sequence[PlannedSession], *, design=None,
                f"{run_info.get('wall_s', 0) / 60:.1f} min wall time {run_info.get('where', '')}; "
                f"its sessions used {run_info.get('cpu_s', 0) / 60:.1f} min of CPU (the finished "
                f"sessions' episodes add up to {total / 60:.1f} min of one worker's wall time; "
-               "timing.jsonl has each session's)."]
+               "timing.jsonl has each session's)." + _steal_note(run_info.get("steal"))]
     _write(paths["md"], "\n".join(md) + "\n")
     if any("dribble" in r.columns for r in records):
         paths["fig3"] = plot_fig3(records, out / "fig3.png")
@@ -429,6 +429,14 @@ def run_table1(out, design="paper", *, columns=None, learners=None, channels=Non
         raise failure
     records = collect_records(plan, out)
     return {"paths": paths, "run": run, "rows": summarise(records, plan)}
+
+
+def _steal_note(steal) -> str:
+    """What the hypervisor took while the run ran (see `runs._cpu_ticks`), as a sentence."""
+    if steal is None:
+        return ""
+    return (f" While it ran, the hypervisor gave {100 * steal:.1f} % of this machine's CPU time to "
+            "other guests (steal, /proc/stat): wall times on a shared VM vary with it.")
 
 
 NOTES = """\

@@ -145,7 +145,9 @@ def run(args) -> int:
         return 1
     run_info = result["run"]
     print((args.out / "table1.md").read_text(encoding="utf-8"))
-    print(f"ran {run_info['ran']} sessions, kept {run_info['kept']}, in {run_info['wall_s'] / 60:.1f} min")
+    steal = run_info.get("steal")
+    print(f"ran {run_info['ran']} sessions, kept {run_info['kept']}, in {run_info['wall_s'] / 60:.1f} min"
+          + (f" ({100 * steal:.1f} % of the machine's CPU time stolen by the hypervisor)" if steal else ""))
     for name, path in result["paths"].items():
         print(f"wrote {path}")
     return 0

@@ -169,3 +169,25 @@ def test_a_folder_left_empty_by_a_kill_is_started_afresh(tmp_path):
     (folder / "checkpoints").mkdir(parents=True)  # killed before config.json was written
     assert session_status(folder, plan.config) == "new"
     assert not folder.exists()
+
+
+def test_steal_is_the_stolen_share_of_the_machines_cpu_ticks_between_two_readings():
+    from handcoach.learning.runs import _cpu_ticks, _steal_fraction
+
+    assert _steal_fraction((1000, 40), (1400, 140)) == 0.25
+    assert _steal_fraction(None, (1400, 140)) is None
+    assert _steal_fraction((1000, 40), (1000, 40)) is None  # no time passed: nothing to say
+    ticks = _cpu_ticks()
+    if ticks is not None:  # Linux: all ticks, of which the stolen ones
+        assert 0 <= ticks[1] <= ticks[0]
+
+
+def test_the_run_reports_the_steal_it_measured_in_the_table(inline_run, tmp_path):
+    out, plan, info = inline_run
+    assert "steal" in info
+    folder = tmp_path / "t"
+    shutil.copytree(out, folder)
+    write_table1(folder, plan, run_info={**info, "steal": 0.123})
+    assert "gave 12.3 % of this machine's CPU time to other guests" in (folder / "table1.md").read_text()
+    write_table1(folder, plan, run_info={**info, "steal": None})
+    assert "other guests" not in (folder / "table1.md").read_text()
