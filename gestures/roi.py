@@ -533,7 +533,9 @@ class SkinBox:
     thing behind that touches it. Measured on held-out renders (issue 5), the tracked box
     covered a median 95 % of the annotated hand box but only half of the box was hand. Skin
     chroma (YCrCb, independent of brightness over the usual skin tones) inside the moving mask
-    picks the hand out of those; the box of its largest connected region is the new box.
+    picks the hand out of those; the box of its largest connected region is the new box. A fixed
+    range misses a hand in dim light and finds a skin-coloured face: with ``adaptive`` the
+    stream's own hand colour (`SkinHistogram`) replaces it once learnt.
 
     Parameters
     ----------
