@@ -68,11 +68,15 @@ class TrainConfig:
     appends HOG to the LBP histograms: on held-out renders as many detections with a third of
     the false alarms, but through the camera channel, at the "none" threshold the
     cross-validation picks, fewer of the posed corrections read (issue 5) — so not the default."""
+    jitter: int = 0
+    """Extra hand windows per annotated frame, at the annotated box shifted (up to 10 % of its
+    size) and scaled (up to 15 %) at random, cut as the tracker's windows are (confined to the
+    box): the tracker's box is never the annotated one."""
     seed: int = 0
-    """Seeds the random "none" boxes and the SVM solvers."""
+    """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
 
     def __post_init__(self):
-        for name in ("n_splits", "frame_step", "random_none_per_clip"):
+        for name in ("n_splits", "frame_step", "random_none_per_clip", "jitter"):
             v = getattr(self, name)
             low = 2 if name == "n_splits" else (1 if name == "frame_step" else 0)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
@@ -148,6 +152,14 @@ def _collect(clips, config, progress=None):
             if gesture is not None:
                 if box is not None:
                     add(finder.window(box, restrict=False), gesture)
+                    bx, by, bw, bh = box
+                    for _ in range(config.jitter):
+                        dx, dy = rng.uniform(-0.1, 0.1, 2)
+                        sw, sh = np.exp(rng.uniform(-0.15, 0.15, 2))
+                        jw, jh = bw * sw, bh * sh
+                        jx = bx + bw / 2 + dx * bw - jw / 2
+                        jy = by + bh / 2 + dy * bh - jh / 2
+                        add(finder.window((jx, jy, jw, jh)), gesture)
                 for tid, tbox, win in obs.tracks:
                     iou = 1.0 if box is None and len(obs.tracks) == 1 else box_iou(tbox, box)
                     # another mover, away from the hand, is "none"; a box partly on it is neither

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from handcoach.datasets import list_clips
 from handcoach.gestures import TrainConfig, collect_windows
@@ -24,3 +25,19 @@ def test_replaying_the_decoder_on_perfect_scores_finds_every_hold_and_no_false_a
     assert (hits, n_segments, n_false) == (5, 5, 0) and minutes > 0
     silent = np.full_like(perfect, -1.0)
     assert replay_events(clips, silent, gestures, 0.0, got, config)[::2] == (0, 0)
+
+
+def test_jitter_adds_that_many_hand_windows_per_annotated_frame(synth_clips):
+    clips = list_clips(synth_clips)[:1]
+    base = collect_windows(clips, TrainConfig(seed=3))
+    more = collect_windows(clips, TrainConfig(seed=3, jitter=2))
+    ann = clips[0].annotation
+    boxed = {b.frame for b in ann.boxes}
+    step = TrainConfig().frame_step
+    annotated = sum(1 for i in range(clips[0].n_frames)
+                    if i % step == 0 and ann.gesture_at(i) is not None and i in boxed)
+    hands = lambda labels: int(np.sum(labels != "none"))  # noqa: E731
+    assert hands(more[1]) == hands(base[1]) + 2 * annotated
+    assert int(np.sum(more[1] == "none")) == int(np.sum(base[1] == "none"))
+    with pytest.raises(ValueError, match="'jitter' field"):
+        TrainConfig(jitter=-1)
