@@ -3,7 +3,8 @@
 Windows are cut the way the pipeline cuts them: every clip is run through `HandFinder`
 (background subtraction, tracking), and on each sampled frame
 
-- inside a segment: the window at the annotated box (if the clip has boxes) and every track's
+- inside a segment: the window at the annotated box (if the clip has boxes) and at
+  ``jitter`` boxes shifted and scaled about it, and every track's
   window that overlaps the hand (or, without boxes, the only track's window), labelled with
   the segment's gesture — so the SVMs see both clean and tracker-cut hands; tracks that do
   not touch the hand (other movers) are "none";
@@ -68,10 +69,14 @@ class TrainConfig:
     appends HOG to the LBP histograms: on held-out renders as many detections with a third of
     the false alarms, but through the camera channel, at the "none" threshold the
     cross-validation picks, fewer of the posed corrections read (issue 5) — so not the default."""
-    jitter: int = 0
+    jitter: int = 2
     """Extra hand windows per annotated frame, at the annotated box shifted (up to 10 % of its
     size) and scaled (up to 15 %) at random, cut as the tracker's windows are (confined to the
-    box): the tracker's box is never the annotated one."""
+    box): the tracker's box is never the annotated one, and the SVMs read a box a little off
+    wrongly without them. Measured (issue 5, trainall -> two held-out sets): 0 -> 2 took
+    detection 62.1 % / 62.0 % -> 70.1 % / 63.0 %, false alarms 2.11 / 3.78 -> 2.11 / 4.32 per
+    minute; through the camera channel (c40 model, 8 scripted subjects) precision 63.0 % both,
+    coverage 38.9 % -> 42.4 %. 0: the annotated box only."""
     seed: int = 0
     """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
 

@@ -29,7 +29,7 @@ def test_replaying_the_decoder_on_perfect_scores_finds_every_hold_and_no_false_a
 
 def test_jitter_adds_that_many_hand_windows_per_annotated_frame(synth_clips):
     clips = list_clips(synth_clips)[:1]
-    base = collect_windows(clips, TrainConfig(seed=3))
+    base = collect_windows(clips, TrainConfig(seed=3, jitter=0))
     more = collect_windows(clips, TrainConfig(seed=3, jitter=2))
     ann = clips[0].annotation
     boxed = {b.frame for b in ann.boxes}
