@@ -17,6 +17,7 @@ example:
   handcoach render-clips train --clips 40 --seed 11 --no-hand 4
   handcoach train-gestures train -o model
   handcoach train-gestures train -o model_hog --hog-cell 8   # LBP + HOG
+  handcoach train-gestures train -o model_fast --jitter 0    # no jittered windows: less training time
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
   handcoach evaluate-gestures model other_clips --report report
 """
@@ -41,7 +42,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hog-cell", type=int, default=0, metavar="PX",
                         help="append HOG of PX-pixel cells to the LBP histograms (8: fewer false "
                              "alarms on held-out renders; default 0, LBP only)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random 'none' windows and solvers")
+    parser.add_argument("--jitter", type=int, default=2, metavar="N",
+                        help="extra hand windows per annotated frame at the box shifted and scaled a "
+                             "little, as a tracker's box is (default 2; 0: the annotated box only)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random 'none' and jittered windows and solvers")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -63,8 +67,10 @@ def run(args) -> int:
         recognizer = replace(recognizer, decoder={**recognizer.decoder, "k": args.k})
     if args.hog_cell < 0:
         raise ValueError(f"--hog-cell must be >= 0 (0: LBP only). Got {args.hog_cell} instead.")
+    if args.jitter < 0:
+        raise ValueError(f"--jitter must be >= 0 (0: the annotated box only). Got {args.jitter} instead.")
     config = TrainConfig(recognizer=recognizer, n_splits=max(2, args.folds), frame_step=args.frame_step,
-                         seed=args.seed, select=args.select,
+                         seed=args.seed, select=args.select, jitter=args.jitter,
                          lbp={"hog_cell": args.hog_cell} if args.hog_cell else {})
     model = train_model(clips, config, progress=not args.quiet)
     counts = model.info.get("clip_windows", [])

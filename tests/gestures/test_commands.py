@@ -43,6 +43,13 @@ def test_a_corrupt_video_in_the_folder_is_named(synth_clips, tmp_path, capsys):
     assert not (tmp_path / "m").exists()
 
 
+def test_a_negative_jitter_is_a_one_line_error(synth_clips, tmp_path, capsys):
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--jitter", "-1"]) == 2
+    err = capsys.readouterr().err
+    assert "--jitter must be >= 0" in err and "Got -1" in err
+    assert not (tmp_path / "m").exists()
+
+
 def test_a_negative_hog_cell_is_a_one_line_error(synth_clips, tmp_path, capsys):
     assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--hog-cell", "-1"]) == 2
     err = capsys.readouterr().err
