@@ -80,7 +80,7 @@ def test_only_what_the_recogniser_saw_reaches_the_bus(gesture_model):
 def test_simulate_through_the_camera_channel_replays_from_its_teacher_video(tmp_path, gesture_model, gesture_model_path, capsys):
     """The frames the camera channel showed, recorded, teach the same session via teach --video."""
     from handcoach.cli import main
-    from handcoach.commands._camera import gesture_defaults
+    from handcoach.commands._camera import gesture_defaults, learner_vocabulary
     from handcoach.gestures.frames import FrameRecorder
     from handcoach.learning.session import Session, SessionConfig
 
@@ -90,7 +90,10 @@ def test_simulate_through_the_camera_channel_replays_from_its_teacher_video(tmp_
     cfg = gesture_defaults(cfg, gesture_model, 30.0)
     assert cfg.after_end_s == 0.8 and cfg.learner_params["delay"]["low"] > 0.2
     rec = FrameRecorder(tmp_path / "teacher.mkv", fps=30.0, times=False)
-    studio = CameraStudio(gesture_model, dt=0.02, subject=2, seed=4, recorder=rec)
+    # read with the learner's gestures, as simulate and teach --video read them: the recogniser
+    # learns the hand's colour from what it reads, so another vocabulary is another stream
+    studio = CameraStudio(gesture_model, dt=0.02, subject=2, seed=4, recorder=rec,
+                          vocabulary=learner_vocabulary("coach"))
     Session(cfg, tmp_path / "live", channel_factory=studio.channel).run(progress=False)
     studio.close()
     assert main(["teach", "--video", str(tmp_path / "teacher.mkv"), "--gestures", str(gesture_model_path),
