@@ -638,9 +638,9 @@ class SkinBox:
         x1, y1 = min(int(np.ceil(x + bw)), w), min(int(np.ceil(y + bh)), h)
         if x1 <= x0 or y1 <= y0:
             return
-        mask = np.zeros((h, w), np.uint8)
-        mask[y0:y1, x0:x1] = self._moving[y0:y1, x0:x1]
-        self.model.learn(self._hsv, mask)
+        # the box's pixels only: the histogram of the moving ones is the same as of a frame-sized
+        # mask holding them, without a frame of work per track and frame
+        self.model.learn(self._hsv[y0:y1, x0:x1], self._moving[y0:y1, x0:x1])
 
     def cut(self, box):
         """The hand's box ``(x, y, w, h)`` inside ``box`` on the `prepare`-d frame, or ``box``."""

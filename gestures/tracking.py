@@ -19,9 +19,10 @@ from handcoach.gestures.roi import _check_number, box_iou
 __all__ = ["HandTracker"]
 
 _DIAG4 = np.arange(4)
-# kron(q (2x2), diag(d) (4x4)): entry (a, b, k) of q[a, b] * d[k] sits at (4a + k, 4b + k)
-_KRON_ROWS = (4 * np.arange(2)[:, None, None] + _DIAG4[None, None, :] + 0 * np.arange(2)[None, :, None]).ravel()
-_KRON_COLS = (4 * np.arange(2)[None, :, None] + _DIAG4[None, None, :] + 0 * np.arange(2)[:, None, None]).ravel()
+# kron(q (2x2), diag(d) (4x4)): q[a, b] * d[k] sits at (4a + k, 4b + k), in (a, b, k) order
+_a, _b, _k = np.meshgrid(np.arange(2), np.arange(2), _DIAG4, indexing="ij")
+_KRON_ROWS, _KRON_COLS = (4 * _a + _k).ravel(), (4 * _b + _k).ravel()
+del _a, _b, _k
 
 
 class HandTracker:

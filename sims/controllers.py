@@ -63,7 +63,7 @@ class CartPoleLQR:
 
     def __call__(self, obs) -> np.ndarray:
         if type(obs) is np.ndarray and obs.shape == (4,) and obs.dtype is _F64:
-            return np.array([self.action_value(obs)], dtype=np.float32)
+            return np.array([self._value(obs)], dtype=np.float32)
         u = -(self.K_ @ np.asarray(obs, dtype=np.float64))
         if u.shape == (1,):  # one state: clip the scalar (np.clip costs 3x the rest; same values)
             v = u.item()
@@ -85,6 +85,10 @@ class CartPoleLQR:
                     f"(4,). Got shape {x.shape} instead."
                 )
             obs = x
+        return self._value(obs)
+
+    def _value(self, obs: np.ndarray) -> float:
+        """`action_value` of a checked (4,) float64 state."""
         K = self.K_
         if K is not self._gain_of:
             self._gain_of, self._gain = K, [float(k) for k in np.ravel(K)]
