@@ -69,6 +69,14 @@ class RecognizerConfig:
     rooms): detection 49.5 % / 60.5 % -> 62.1 % / 62.0 %, false alarms 2.53 / 4.32 -> 2.11 /
     3.78 per minute against the fixed range alone (``{}``, models written before)."""
 
+    skin_regions: int = 2
+    """Once the hand's colour is learnt (``skin["adaptive"]``), the largest skin-coloured moving
+    regions (up to this many; the arm cut applied as to motion blobs) join the motion branch's
+    candidates, where no candidate box already covers them (IoU < 0.5): a hand whose motion blob
+    merged with the arm, the face or a mover is still found. 0: the motion candidates only
+    (models written before this setting existed). Measured (issue 5): held-out segments on which
+    no track covered the hand 17 -> 10 of 100."""
+
     def __post_init__(self):
         if isinstance(self.working_width, bool) or not isinstance(self.working_width, int) or self.working_width < 16:
             raise ValueError(
@@ -88,6 +96,10 @@ class RecognizerConfig:
                 raise ValueError(
                     f"The '{name}' field of RecognizerConfig must be a number in [0, 3]. Got {v!r} instead."
                 )
+        if isinstance(self.skin_regions, bool) or not isinstance(self.skin_regions, int) or not 0 <= self.skin_regions <= 10:
+            raise ValueError(
+                f"The 'skin_regions' field of RecognizerConfig must be an int in [0, 10]. Got {self.skin_regions!r} instead."
+            )
         if not isinstance(self.per_track_holds, bool):
             raise ValueError(
                 f"The 'per_track_holds' field of RecognizerConfig must be True or False. Got {self.per_track_holds!r} instead."
@@ -111,7 +123,7 @@ class RecognizerConfig:
         if unknown:
             raise ValueError(f"{where}: unknown recogniser setting(s) {unknown}; expected some of {sorted(known)}.")
         # a saved configuration without the setting windowed the tracked box as it was
-        d = {"skin": None, **d}
+        d = {"skin": None, "skin_regions": 0, **d}
         # a saved configuration without the setting decoded the best track only
         return cls(**{"per_track_holds": False, **d})
 
@@ -224,6 +236,11 @@ class HandFinder:
             # the Kalman filter follows the hand, not the arm or mover it is joined to
             self.skin.prepare(small, self.motion.foreground)
             boxes = [self.skin.cut(b) for b in boxes]
+            if self.config.skin_regions and self.skin.learnt:
+                # the hand as its colour shows it, where no motion blob holds it alone
+                for box in self.motion.blobs(self.skin.hand_mask, self.config.skin_regions):
+                    if all(box_iou(box, b) < 0.5 for b in boxes):
+                        boxes.append(box)
         self._associate(boxes, t)
         tracks = []
         for tr in self.tracks:

@@ -191,6 +191,12 @@ class MotionROI:
         self._bg_u8 = cv2.convertScaleAbs(self._bg)
         return self._candidates(fg, self.min_area * h * w)
 
+    def blobs(self, mask: np.ndarray, limit: int) -> list:
+        """The ``limit`` largest blobs of another ``mask`` of the working frame's size, found as
+        the moving blobs are (``min_area``, the arm cut): boxes ``(x, y, w, h)``."""
+        h, w = mask.shape[:2]
+        return [c.box for c in self._candidates(mask, self.min_area * h * w).candidates[:limit]]
+
     def _candidates(self, fg, min_area):
         n, labels, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
         if n <= 1:
@@ -626,6 +632,16 @@ class SkinBox:
                 return
         skin = cv2.inRange(cv2.cvtColor(frame, cv2.COLOR_BGR2YCrCb), self._lo, self._hi)
         self._hand = cv2.bitwise_and(moving, skin)
+
+    @property
+    def hand_mask(self):
+        """The skin-coloured moving pixels of the `prepare`-d frame (255), or None (a grey frame)."""
+        return self._hand
+
+    @property
+    def learnt(self) -> bool:
+        """True once the hand's colour was learnt (``adaptive``) and replaces the fixed range."""
+        return self.model is not None and self.model.ready
 
     def learn(self, box) -> None:
         """Teach the colour model the moving pixels inside ``box`` of the `prepare`-d frame (a

@@ -128,6 +128,46 @@ def test_a_dim_hand_is_cut_from_its_sleeve_once_its_colour_is_learnt():
             assert not finder.skin.model.ready
 
 
+def _hand_joined_to_a_larger_skin_mover(n=40, size=(160, 120)):
+    """A hand joined by a blue bar to a larger skin-coloured mover (a bare arm, a face): one
+    motion blob, whose largest skin region is not the hand; returns the frames and the hand's
+    boxes."""
+    bg = synth.background(size, seed=3)
+    frames, boxes = [bg.copy()] * 5, [None] * 5
+    for i in range(n):
+        img = bg.copy()
+        x = 20 + min(i, 15) * 2
+        img[28:36, x + 24:x + 44] = (160, 60, 40)      # the bar
+        img[12:52, x + 44:x + 84] = (80, 130, 200)     # the larger skin-coloured mover
+        img[20:44, x:x + 24] = (80, 130, 200)          # the hand
+        frames.append(img)
+        boxes.append((x, 20, 24, 24))
+    return frames, boxes
+
+
+def test_skin_regions_find_a_hand_whose_motion_blob_holds_a_larger_skin_region():
+    frames, boxes = _hand_joined_to_a_larger_skin_mover()
+    for regions, low, high in ((2, 0.8, 1.0), (0, 0.0, 0.5)):
+        finder = HandFinder(RecognizerConfig(skin_regions=regions))
+        best = []
+        for i, f in enumerate(frames):
+            obs = finder(f, i / 30)
+            if boxes[i] is not None and i < 20:
+                finder.learn_skin(boxes[i])  # as when the hand's window read a gesture
+            if i >= 30:
+                best.append(max([box_iou(b, boxes[i]) for _, b, _ in obs.tracks] or [0.0]))
+        assert finder.skin.learnt
+        assert low <= min(best) and max(best) <= high, (regions, best)
+
+
+def test_a_configuration_saved_before_skin_regions_adds_no_skin_candidates():
+    d = {k: v for k, v in RecognizerConfig().to_dict().items() if k != "skin_regions"}
+    assert RecognizerConfig.from_dict(d).skin_regions == 0
+    assert RecognizerConfig.from_dict(RecognizerConfig().to_dict()).skin_regions == 2
+    with pytest.raises(ValueError, match="'skin_regions' field"):
+        RecognizerConfig(skin_regions=-1)
+
+
 def test_a_configuration_saved_before_the_skin_setting_keeps_the_whole_tracked_box():
     old = RecognizerConfig.from_dict({k: v for k, v in RecognizerConfig().to_dict().items() if k != "skin"})
     assert old.skin is None and HandFinder(old).skin is None

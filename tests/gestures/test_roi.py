@@ -23,6 +23,17 @@ def test_motion_roi_returns_the_box_of_the_largest_moving_blob():
     assert res.mask[60, 75] == 255 and res.mask[8, 8] == 0
 
 
+def test_motion_roi_finds_the_largest_blobs_of_another_mask_as_it_finds_moving_ones():
+    roi = MotionROI(min_area=0.01, arm_cut=False)
+    mask = np.zeros((120, 160), np.uint8)
+    mask[10:30, 10:40] = 255     # 600 pixels
+    mask[60:100, 90:110] = 255   # 800 pixels
+    mask[5:8, 150:153] = 255     # a speck below min_area (192 pixels)
+    assert roi.blobs(mask, 5) == [(90, 60, 20, 40), (10, 10, 30, 20)]
+    assert roi.blobs(mask, 1) == [(90, 60, 20, 40)]
+    assert roi.blobs(np.zeros_like(mask), 3) == []
+
+
 def test_motion_roi_ignores_specks_smaller_than_min_area():
     roi = MotionROI(min_area=0.01)
     roi(_bg())
