@@ -18,6 +18,11 @@ Resuming: a session whose ``summary.json`` says complete is kept; a started one 
 from its last finished episode (the session folder's own resume); the rest run. A killed run
 loses at most the episode each session in flight was playing.
 
+Disk: each session keeps the learner weights of every `KEEP_CHECKPOINTS`-th episode and of its
+last (``SessionConfig.keep_checkpoints``; ``plan_table1(keep_checkpoints=0)`` keeps all), and
+every episode's small state file. Resuming needs the last only; the table and figures read
+episodes.csv and the state files.
+
 Seeds: the session seed of subject s, trial k on a problem is
 ``SeedSequence(design.seed, spawn_key=(problem, 0, s, k))``; SARSA run r's is
 ``(problem, 1, r)``. The learners of one subject-trial share the seed (the same episode starts
@@ -44,6 +49,7 @@ __all__ = [
     "COLUMNS",
     "DESIGNS",
     "INTERACTIVE",
+    "KEEP_CHECKPOINTS",
     "ChannelSpec",
     "Design",
     "ExperimentError",
@@ -71,6 +77,13 @@ _STEPS_GUESS = {("cartpole", "coach"): 3500, ("cartpole", "tamer"): 300,
                 ("cartpole", "actamer"): 300, ("cartpole", "sarsa"): 400}
 _DRIBBLE_STEPS_GUESS = 450
 _CAMERA_COST = 25.0  # a rendered and recognised frame costs tens of times a keyboard step
+
+KEEP_CHECKPOINTS = 10
+"""An experiment's sessions keep the learner weights of episodes 10, 20, ... and of the last
+(`SessionConfig.keep_checkpoints`). Resuming reads the last only and Table 1 reads none, so
+the rest are for looking at a policy part-way: every 10th gives 15 snapshots along a 150-episode
+cart-pole session and 50 along a 500-episode SARSA run, at a tenth of the disk (the paper-scale
+table kept every episode's: 1.3 GB)."""
 
 
 @dataclass(frozen=True)
@@ -231,7 +244,8 @@ def _learner_seed_param(learner: str) -> bool:
 
 
 def plan_table1(design: Design | str = "paper", columns: Iterable[str] | None = None,
-                learners: Sequence[str] = INTERACTIVE + ("sarsa",)) -> list[PlannedSession]:
+                learners: Sequence[str] = INTERACTIVE + ("sarsa",), *,
+                keep_checkpoints: int = KEEP_CHECKPOINTS) -> list[PlannedSession]:
     """The sessions of Table 1 for ``design`` (a `Design` or a name in `DESIGNS`).
 
     Parameters
@@ -242,6 +256,9 @@ def plan_table1(design: Design | str = "paper", columns: Iterable[str] | None = 
         cart-pole column.
     learners : sequence of str
         Subset of coach, tamer, actamer, sarsa.
+    keep_checkpoints : int, default `KEEP_CHECKPOINTS`
+        Each session keeps the learner weights of every this many episodes and of its last
+        (0: every episode's). Not part of the design: a rerun may change it.
 
     Returns
     -------
@@ -261,8 +278,12 @@ def plan_table1(design: Design | str = "paper", columns: Iterable[str] | None = 
     for name in learners:
         if name not in _LEARNER_KEY:
             raise ValueError(f"Unknown learner {name!r}. Choose from: {', '.join(_LEARNER_KEY)}.")
+    if isinstance(keep_checkpoints, bool) or not isinstance(keep_checkpoints, int) or keep_checkpoints < 0:
+        raise ValueError("The 'keep_checkpoints' parameter must be an int >= 0 (keep every Nth episode's "
+                         f"learner weights and the last's; 0: all). Got {keep_checkpoints!r} instead.")
     d = design
-    base = dict(max_steps=d.max_steps, population_seed=d.population_seed, plot_every=d.plot_every)
+    base = dict(max_steps=d.max_steps, population_seed=d.population_seed, plot_every=d.plot_every,
+                keep_checkpoints=keep_checkpoints)
     per_column = {
         "dribble": (d.dribble_subjects, d.dribble_episodes),
         "cartpole-keyboard": (d.cartpole_subjects, d.cartpole_episodes),

@@ -124,6 +124,7 @@ def _comparable(config: SessionConfig) -> dict:
     d = json.loads(json.dumps(config.to_dict()))
     d.pop("episodes")
     d.pop("plot_every")  # how often a curve is redrawn changes nothing a session computes
+    d.pop("keep_checkpoints")  # nor which learner files are kept (a rerun may change it)
     return d
 
 

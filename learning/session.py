@@ -8,7 +8,9 @@ The session folder (see :mod:`handcoach.learning.session_io` for the formats)::
     config.json          the SessionConfig, env id, subject traits, package versions
     events.jsonl         every feedback taken: {"episode", "step", "t", "kind", "value", "source"}
     episodes.csv         one row per finished episode (episode,steps,return,feedbacks,...)
-    checkpoints/         ep-NNNN.npz + ep-NNNN.json (learner) + ep-NNNN.state.json (session)
+    checkpoints/         ep-NNNN.npz + ep-NNNN.json (learner) + ep-NNNN.state.json (session);
+                         with ``keep_checkpoints = N`` the learner files of episodes N, 2N, ...
+                         and the last only (the state files of all)
     curve.png            performance per episode (updated every few episodes)
     summary.json         EC and AP (both EC definitions) when the session ends
 
@@ -113,6 +115,12 @@ class SessionConfig:
     a person reacting to the fall they just saw. 0 (default): the reset cuts the reaction off."""
     plot_every: int = 5
     """Redraw ``curve.png`` every this many episodes (and at the end; 0: only at the end)."""
+    keep_checkpoints: int = 0
+    """Keep the learner weights (``checkpoints/ep-NNNN.npz`` + ``.json``) of episodes N, 2N,
+    3N, ... and of the last episode; the others' are deleted once the next episode's are
+    written. 0 (default; None means the same): every episode's. The state files
+    (``ep-NNNN.state.json``) always stay. Changes nothing a session computes, so a resume may
+    change it (config.json then records the new value)."""
 
     def __post_init__(self):
         def bad(name, expected):
@@ -154,6 +162,12 @@ class SessionConfig:
             raise bad("after_end_s", f"a number of seconds in [0, reset_pause_s = {self.reset_pause_s}]")
         if isinstance(self.plot_every, bool) or not isinstance(self.plot_every, int) or self.plot_every < 0:
             raise bad("plot_every", "an int >= 0 (0: only at the end)")
+        if self.keep_checkpoints is None:
+            object.__setattr__(self, "keep_checkpoints", 0)  # one spelling of "all" in config.json
+        if (isinstance(self.keep_checkpoints, bool) or not isinstance(self.keep_checkpoints, int)
+                or self.keep_checkpoints < 0):
+            raise bad("keep_checkpoints", "an int >= 0 (keep every Nth episode's learner weights and "
+                                          "the last's; 0: every episode's)")
 
     @property
     def env_id(self) -> str:
@@ -347,7 +361,8 @@ class Session:
                         log.flush()
                         row = stats.row()
                         t_next = stats.t_end + cfg.reset_pause_s
-                        folder.finish_episode(learner, row, t_next=t_next, wall_s=wall)
+                        folder.finish_episode(learner, row, t_next=t_next, wall_s=wall,
+                                              keep_every=cfg.keep_checkpoints)
                         rows.append(row)
                         if bar is not None:
                             bar.set_postfix_str(f"{perf}={row[perf]:.4g} steps={row['steps']}")

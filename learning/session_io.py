@@ -12,15 +12,23 @@ Formats (all text or npz, never pickle)::
                         "value": 1, "source": "teacher"}     (episode 1-based, step 0-based;
                        a step >= the episode's steps is after its end: SessionConfig.after_end_s)
     episodes.csv       header EPISODE_COLUMNS, one row per finished episode
-    checkpoints/       ep-NNNN.npz + ep-NNNN.json (learner.save after episode NNNN)
+    checkpoints/       ep-NNNN.npz + ep-NNNN.json (learner.save after episode NNNN); with
+                       SessionConfig.keep_checkpoints = N only those of episodes N, 2N, ...
+                       and of the last episode are kept
                        ep-NNNN.state.json {"episode", "t_next", "wall_s"} — written last: an
-                       episode is complete when its row and its state file exist
+                       episode is complete when its row and its state file exist (kept for
+                       every episode)
     curve.png          performance per episode
     summary.json       {"episodes", "performance", "ap", "ec", "ec_smoothed", "complete"}
 
 Crash safety: events are flushed at the end of every episode (and as the buffer fills), the
 checkpoint and state file are written atomically (temporary name, then rename) before the row is
 appended to episodes.csv. On resume, rows and events of an unfinished episode are cut away.
+With ``keep_checkpoints``, the previous episode's learner files are deleted only after the new
+episode's row is appended (and, when durable, its learner files are synced): a crash at any
+moment leaves the last complete episode's checkpoint. A pruning folder resumes from its last
+episode whose learner files exist (a machine crash of an unsynced session could lose the newest
+ones); the episodes after it are run again, to the same rows.
 """
 from __future__ import annotations
 
@@ -30,6 +38,7 @@ import io
 import json
 import os
 import platform
+import re
 import sys
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -44,6 +53,10 @@ EPISODE_COLUMNS = (
     "terminated", "t_start", "t_end",
 )
 _INT_COLUMNS = {"episode", "steps", "feedbacks", "positive", "negative", "terminated"}
+# Config fields a resume may change: how far to run, and which checkpoints to keep (neither
+# changes what an episode computes).
+_MAY_CHANGE = ("episodes", "keep_checkpoints")
+_LEARNER_FILE = re.compile(r"ep-(\d+)\.(?:npz|json)")  # not ep-NNNN.state.json, not *.tmp
 
 
 class SessionResumeError(ValueError):
@@ -71,6 +84,14 @@ def _write_atomic(path: Path, text: str, sync: bool = True) -> None:
         if sync:
             os.fsync(fh.fileno())
     os.replace(tmp, path)
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def _jsonable(value):
@@ -142,6 +163,39 @@ class SessionFolder:
 
     def state_path(self, episode: int) -> Path:
         return self.checkpoints / f"ep-{episode:04d}.state.json"
+
+    def learner_files(self, episode: int) -> tuple[Path, Path]:
+        """The ``(.npz, .json)`` pair of the learner checkpoint after ``episode``."""
+        stem = self.checkpoint(episode)
+        return stem.with_name(stem.name + ".npz"), stem.with_name(stem.name + ".json")
+
+    def has_learner(self, episode: int) -> bool:
+        """Both learner files of ``episode`` exist (they may have been pruned)."""
+        return all(p.is_file() for p in self.learner_files(episode))
+
+    def prune_checkpoints(self, keep_every: int, last: int) -> list[int]:
+        """Delete the learner files of every episode but ``last`` and ``keep_every``'s multiples below it.
+
+        The state files stay. Files of episodes after ``last`` (an episode cut on resume) go too.
+        ``keep_every = 0`` keeps everything.
+
+        Returns
+        -------
+        list of int
+            The episodes whose learner files were deleted.
+        """
+        if not keep_every:
+            return []
+        gone = set()
+        for p in self.checkpoints.glob("ep-*.*"):
+            m = _LEARNER_FILE.fullmatch(p.name)
+            if m is None:
+                continue
+            episode = int(m.group(1))
+            if episode != last and (episode > last or episode % keep_every):
+                p.unlink(missing_ok=True)
+                gone.add(episode)
+        return sorted(gone)
 
     # ------------------------------------------------------------------ fresh session
     def create(self, config, traits, learner=None) -> None:
@@ -237,7 +291,7 @@ class SessionFolder:
         diffs = [
             f"{k}: folder has {stored.get(k)!r}, asked for {given.get(k)!r}"
             for k in sorted(set(stored) | set(given))
-            if k != "episodes" and stored.get(k) != given.get(k)
+            if k not in _MAY_CHANGE and stored.get(k) != given.get(k)
         ]
         if diffs:
             raise SessionResumeError(
@@ -246,7 +300,10 @@ class SessionFolder:
             )
         rows = self.read_rows()
         done = len(rows)
-        while done > 0 and not self.state_path(done).is_file():
+        # A folder that prunes resumes from its last episode with learner files; in one that
+        # keeps all, a missing one is damage, reported below rather than walked past.
+        prunes = bool(stored.get("keep_checkpoints"))
+        while done > 0 and not (self.state_path(done).is_file() and (not prunes or self.has_learner(done))):
             done -= 1
         rows = rows[:done]
         learner, t_next = None, 0.0
@@ -270,9 +327,13 @@ class SessionFolder:
             + "".join(",".join(_format_cell(r[c]) for c in EPISODE_COLUMNS) + "\n" for r in rows),
         )
         self._trim_events(done)
-        if config.episodes != stored.get("episodes"):
-            meta["config"]["episodes"] = config.episodes
+        changed = {k: given[k] for k in _MAY_CHANGE if given[k] != stored.get(k)}
+        if changed:
+            meta["config"].update(changed)
             _write_atomic(self.config_path, json.dumps(meta, indent=1) + "\n")
+        # The folder as an unbroken run to `done` under this policy would have left it
+        # (a folder written under another policy, a kill between two deletions).
+        self.prune_checkpoints(config.keep_checkpoints, done)
         return ResumeState(done, t_next, rows, learner)
 
     def _trim_events(self, done: int) -> None:
@@ -298,8 +359,13 @@ class SessionFolder:
         finally:
             log.close()
 
-    def finish_episode(self, learner, row: dict, *, t_next: float, wall_s: float) -> None:
-        """Checkpoint the learner, then the state file, then append the row (in that order)."""
+    def finish_episode(self, learner, row: dict, *, t_next: float, wall_s: float,
+                       keep_every: int = 0) -> None:
+        """Checkpoint the learner, then the state file, then append the row (in that order).
+
+        ``keep_every = N > 0``: then delete the previous episode's learner files unless it is a
+        multiple of N (see `SessionConfig.keep_checkpoints`).
+        """
         episode = row["episode"]
         learner.save(self.checkpoint(episode))
         _write_atomic(
@@ -312,6 +378,24 @@ class SessionFolder:
             fh.flush()
             if self.durable:
                 os.fsync(fh.fileno())
+        previous = episode - 1
+        if keep_every and previous >= 1 and previous % keep_every:
+            self._drop_learner(previous, after=episode)
+
+    def _drop_learner(self, episode: int, after: int) -> None:
+        """Delete ``episode``'s learner files, once ``after``'s are whole (and on disk, when durable)."""
+        new = self.learner_files(after)
+        if not all(p.is_file() for p in new):
+            return  # a learner that saves elsewhere: never leave a folder without a checkpoint
+        if self.durable:
+            # learner.save renames without syncing: make the new files and their names durable
+            # before the old ones go, so a power cut cannot leave neither.
+            for p in new:
+                _fsync(p)
+            with contextlib.suppress(OSError):  # a folder cannot be opened for fsync everywhere
+                _fsync(self.checkpoints)
+        for p in self.learner_files(episode):
+            p.unlink(missing_ok=True)
 
     def plot(self, config, values, ec=None, ap=None) -> None:
         from .plots import plot_curve

@@ -372,7 +372,8 @@ def plot_fig4(records: Sequence[SessionRecord], path) -> Path:
 
 # ----------------------------------------------------------------------------- the whole thing
 def run_table1(out, design="paper", *, columns=None, learners=None, channels=None, workers: int = 1,
-               scheduler=None, progress: bool = True, notes: str | None = None) -> dict:
+               scheduler=None, progress: bool = True, notes: str | None = None,
+               keep_checkpoints: int | None = None) -> dict:
     """Run Table 1's sessions (those of ``columns``) into ``out`` and write the table and figures.
 
     The table covers every column of the design whose sessions exist in ``out``, so columns can
@@ -394,6 +395,9 @@ def run_table1(out, design="paper", *, columns=None, learners=None, channels=Non
         See :func:`~handcoach.learning.experiments.run_sessions`.
     notes : str, optional
         Discussion for table1.md (default: the standing notes on simulated subjects).
+    keep_checkpoints : int, optional
+        Each session keeps the learner weights of every this many episodes and of its last;
+        0 keeps all (default: `~handcoach.learning.experiments.KEEP_CHECKPOINTS`).
 
     Returns
     -------
@@ -405,15 +409,17 @@ def run_table1(out, design="paper", *, columns=None, learners=None, channels=Non
     ExperimentError
         Some sessions failed (the table of the others is written first).
     """
-    from .experiments import DESIGNS, ExperimentError, design_file, plan_table1, run_sessions
+    from .experiments import DESIGNS, KEEP_CHECKPOINTS, ExperimentError, design_file, plan_table1, run_sessions
 
     if isinstance(design, str):
         if design not in DESIGNS:
             raise ValueError(f"Unknown design {design!r}. Choose one of: {', '.join(DESIGNS)}.")
         design = DESIGNS[design]
-    plan = plan_table1(design)
+    keep = {"keep_checkpoints": KEEP_CHECKPOINTS if keep_checkpoints is None else keep_checkpoints}
+    plan = plan_table1(design, **keep)
     selected = list(COLUMNS) if columns is None else list(columns)
-    todo = plan_table1(design, selected) if learners is None else plan_table1(design, selected, tuple(learners))
+    todo = (plan_table1(design, selected, **keep) if learners is None
+            else plan_table1(design, selected, tuple(learners), **keep))
     design_file(out, design, channels)
     failure = None
     try:

@@ -16,7 +16,11 @@ episode 500. Writes DIR/table1.csv, DIR/table1.md (EC and AP as median [IQR] ove
 paper's values beside), DIR/fig3.png, DIR/fig4.png and one session folder per session under
 DIR/sessions/. Run it again on the same DIR to keep the finished sessions and run the rest
 (a killed run loses only the episodes in flight). --quick: a few subjects, fewer episodes
-(minutes). --scheduler sends the sessions to a Dask cluster whose workers see DIR.
+(minutes). --scheduler sends the sessions to a Dask cluster whose workers see DIR. Each session
+keeps the learner weights (checkpoints/ep-NNNN.npz + .json) of every 10th episode and of its
+last, and every episode's small state file: about a tenth of the disk of keeping them all
+(1.3 GB for the paper-scale table). --keep-checkpoints all keeps every episode's, as
+`handcoach simulate` does; --keep-checkpoints N every Nth.
 
 example:
   handcoach experiment table1 --quick --out /tmp/t1q
@@ -25,6 +29,7 @@ example:
   handcoach experiment table1 --out runs/gestures40 --design gestures40 --columns cartpole-camera \
       --learners coach tamer actamer --gestures model.npz
   handcoach experiment table1 --out /shared/table1 --scheduler tcp://scheduler-host:8786
+  handcoach experiment table1 --quick --out /tmp/t1q-all --keep-checkpoints all
 """
 
 _COLUMNS = ("dribble", "cartpole-keyboard", "cartpole-camera")
@@ -79,6 +84,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--gestures", type=Path, metavar="MODEL",
                         help="gesture recogniser model (from `handcoach train-gestures`) for the "
                              "cartpole-camera column; without it that column is left out")
+    parser.add_argument("--keep-checkpoints", default=None, metavar="all|N",
+                        help="keep the learner weights of every Nth episode and the last of each "
+                             "session (default 10); 'all' (or 0) keeps every episode's. On a rerun, "
+                             "finished sessions stay as they are; resumed ones follow the new value")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -97,6 +106,25 @@ def _camera_spec(model: Path, design):
               f"window at {window[0]:.1f}-{window[1]:.1f} s; the design credits "
               f"{design.camera_credit_s[0]:.1f}-{design.camera_credit_s[1]:.1f} s.")
     return ChannelSpec(_CAMERA_FACTORY, {"model": str(model.resolve())})
+
+
+def keep_checkpoints(value) -> int:
+    """``--keep-checkpoints``: "all" -> 0 (keep every episode's), "N" -> N >= 0, None -> the default."""
+    from handcoach.learning.experiments import KEEP_CHECKPOINTS
+
+    if value is None:
+        return KEEP_CHECKPOINTS
+    text = str(value).strip().lower()
+    if text == "all":
+        return 0
+    try:
+        n = int(text)
+    except ValueError:
+        n = -1
+    if n < 0:
+        raise ValueError(f"--keep-checkpoints must be 'all' or an int >= 0 (keep every Nth episode's "
+                         f"learner weights and the last's; 0: all). Got {value!r} instead.")
+    return n
 
 
 def _table_only(args, design) -> int:
@@ -118,6 +146,7 @@ def run(args) -> int:
     from handcoach.learning.table1 import run_table1
 
     design = DESIGNS["quick" if args.quick else (args.design or "paper")]
+    keep = keep_checkpoints(args.keep_checkpoints)
     if args.table_only:
         return _table_only(args, design)
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
@@ -138,7 +167,7 @@ def run(args) -> int:
     try:
         result = run_table1(args.out, design, columns=columns, learners=args.learners,
                             channels=channels, workers=workers,
-                            scheduler=args.scheduler, progress=not args.quiet)
+                            scheduler=args.scheduler, progress=not args.quiet, keep_checkpoints=keep)
     except ExperimentError as exc:
         print(f"handcoach experiment: {exc}")
         print(f"the table of the finished sessions is in {args.out / 'table1.md'}; run again to retry.")
