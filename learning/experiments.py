@@ -82,8 +82,8 @@ KEEP_CHECKPOINTS = 10
 """An experiment's sessions keep the learner weights of episodes 10, 20, ... and of the last
 (`SessionConfig.keep_checkpoints`). Resuming reads the last only and Table 1 reads none, so
 the rest are for looking at a policy part-way: every 10th gives 15 snapshots along a 150-episode
-cart-pole session and 50 along a 500-episode SARSA run, at a tenth of the disk (the paper-scale
-table kept every episode's: 1.3 GB)."""
+cart-pole session and 50 along a 500-episode SARSA run, for a tenth of the learner files' disk
+(keeping every episode's, they were ~1.2 GB of the paper-scale table's 1.3 GB)."""
 
 
 @dataclass(frozen=True)

@@ -18,9 +18,9 @@ DIR/sessions/. Run it again on the same DIR to keep the finished sessions and ru
 (a killed run loses only the episodes in flight). --quick: a few subjects, fewer episodes
 (minutes). --scheduler sends the sessions to a Dask cluster whose workers see DIR. Each session
 keeps the learner weights (checkpoints/ep-NNNN.npz + .json) of every 10th episode and of its
-last, and every episode's small state file: about a tenth of the disk of keeping them all
-(1.3 GB for the paper-scale table). --keep-checkpoints all keeps every episode's, as
-`handcoach simulate` does; --keep-checkpoints N every Nth.
+last, and every episode's small state file: a tenth of the learner files (they were 1.2 of the
+paper-scale table's 1.3 GB; --quick: 39 -> 14 MB in all). --keep-checkpoints all keeps every
+episode's, as `handcoach simulate` does; --keep-checkpoints N every Nth.
 
 example:
   handcoach experiment table1 --quick --out /tmp/t1q
