@@ -74,8 +74,10 @@ class RecognizerConfig:
     regions (up to this many; the arm cut applied as to motion blobs) join the motion branch's
     candidates, where no candidate box already covers them (IoU < 0.5): a hand whose motion blob
     merged with the arm, the face or a mover is still found. 0: the motion candidates only
-    (models written before this setting existed). Measured (issue 5): held-out segments on which
-    no track covered the hand 17 -> 10 of 100."""
+    (models written before this setting existed). Measured (issue 5; `train-gestures` on 40
+    clips, two held-out sets of other subjects and rooms): detection 70.1 % / 63.0 % -> 75.7 % /
+    72.8 %, false alarms 2.11 / 4.32 -> 3.38 / 4.32 per minute; the hand tracked on 86.6 ->
+    93.2 % and 76.1 -> 83.0 % of the held frames."""
 
     def __post_init__(self):
         if isinstance(self.working_width, bool) or not isinstance(self.working_width, int) or self.working_width < 16:
