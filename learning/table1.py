@@ -415,11 +415,11 @@ def run_table1(out, design="paper", *, columns=None, learners=None, channels=Non
         if design not in DESIGNS:
             raise ValueError(f"Unknown design {design!r}. Choose one of: {', '.join(DESIGNS)}.")
         design = DESIGNS[design]
-    keep = {"keep_checkpoints": KEEP_CHECKPOINTS if keep_checkpoints is None else keep_checkpoints}
-    plan = plan_table1(design, **keep)
+    keep = KEEP_CHECKPOINTS if keep_checkpoints is None else keep_checkpoints
+    plan = plan_table1(design, keep_checkpoints=keep)
     selected = list(COLUMNS) if columns is None else list(columns)
-    todo = (plan_table1(design, selected, **keep) if learners is None
-            else plan_table1(design, selected, tuple(learners), **keep))
+    some = {} if learners is None else {"learners": tuple(learners)}
+    todo = plan_table1(design, selected, keep_checkpoints=keep, **some)
     design_file(out, design, channels)
     failure = None
     try:
