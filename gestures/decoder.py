@@ -7,6 +7,20 @@ consecutive frames of anything else (a one-frame glitch inside a long hold does 
 into two events). A different gesture seen steadily (``k`` frames) during a hold ends it and
 starts the new one.
 
+With ``steady`` the decoder thresholds a run rather than each frame: the caller gives every
+frame's best-named gesture and its score (whether or not the score reaches the "none"
+threshold), and a frame sees gesture g when the last ``k`` frames all named g and their mean
+score reaches ``threshold``. A hand whose scores hover about the threshold (a dim or noisy
+picture: on held-out renders, issue 5, most of the missed segments whose frames the SVMs named
+right) is held; a mover whose name flickers is not. Replayed on every frame's scores of the
+two held-out sets (the same SVMs and tracks), k = 4 frames each above the threshold 0.5 gave
+detection 75.7 % / 72.8 %, false alarms 3.38 / 4.32 per minute; ``steady`` k = 6 at 0.5
+85.8 % / 77.7 %, 4.64 / 3.24 — but on a third set rendered afterwards 76.1 % / 10.4 against
+70.1 % / 6.5: more detections, and more false alarms at the same threshold. With the threshold
+chosen by the cross-validation for it (0.75), models trained with ``steady`` k = 6 detect as
+much with fewer false alarms on all three sets (76.9 / 72.8 / 67.1 %, 2.11 / 3.78 / 4.68 per
+minute; k = 4 each above its threshold: 75.7 / 72.8 / 70.1 %, 3.38 / 4.32 / 6.48).
+
 `TrackHolds` runs one `HoldDecoder` per tracked candidate: the hand's run of frames is not
 broken by another mover that scores higher on a frame or two, so a longer ``k`` (steadier
 decisions, fewer false alarms) keeps the detection rate — measured on held-out renders (the
@@ -21,6 +35,7 @@ the camera channel for subjects 0 and 1 within 40 episodes, and in none of 4 run
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 from handcoach.gestures.roi import _check_number
@@ -88,6 +103,14 @@ class HoldDecoder:
     release : int, default=3
         Consecutive frames of something else that end it.
     none_label : str, default="none"
+    steady : bool, default=False
+        Frames are ``(best-named gesture, its score)`` and a frame sees gesture g when the
+        last ``k`` frames all named g with a mean score of at least ``threshold``; the hold
+        starts on the first such frame and ends after ``release`` frames without. False: the
+        labels are decided already ("none" below the threshold) and ``k`` of them in a row
+        start a hold.
+    threshold : float, default=0.0
+        With ``steady``: the mean score the last ``k`` frames must reach.
 
     Examples
     --------
@@ -96,14 +119,26 @@ class HoldDecoder:
     [None, None, GestureEvent(t=0.2, gesture='reward', score=1.0, frame=2), None]
     >>> dec.current_hold
     ('reward', 0.2)
+    >>> dec = HoldDecoder(k=3, steady=True, threshold=0.5)   # scores about the threshold
+    >>> [dec.update(i / 10, "reward", s) for i, s in enumerate([0.6, 0.4, 0.6])][-1]
+    GestureEvent(t=0.2, gesture='reward', score=0.5333333333333333, frame=2)
     """
 
-    def __init__(self, k=3, release=3, none_label="none"):
+    def __init__(self, k=3, release=3, none_label="none", steady=False, threshold=0.0):
         _check_number(k, "k", "HoldDecoder", 1, integer=True)
         _check_number(release, "release", "HoldDecoder", 1, integer=True)
+        if not isinstance(steady, bool):
+            raise ValueError(f"The 'steady' parameter of HoldDecoder must be True or False. Got {steady!r} instead.")
+        if (isinstance(threshold, bool) or not isinstance(threshold, (int, float))
+                or not math.isfinite(threshold)):
+            raise ValueError(
+                f"The 'threshold' parameter of HoldDecoder must be a finite number. Got {threshold!r} instead."
+            )
         self.k = k
         self.release = release
         self.none_label = none_label
+        self.steady = steady
+        self.threshold = float(threshold)
         self.reset()
 
     def reset(self) -> None:
@@ -114,6 +149,7 @@ class HoldDecoder:
         self._hold = None          # (gesture, start_t)
         self._off = 0              # frames since the held gesture was last seen
         self._frame = -1
+        self._named = []           # steady: the last k (gesture, score) frames
 
     @property
     def current_hold(self):
@@ -121,8 +157,13 @@ class HoldDecoder:
         return self._hold
 
     def update(self, t: float, label: str, score: float = 0.0):
-        """Feed one frame's label; returns a `GestureEvent` when a hold starts, else None."""
+        """Feed one frame's label (with ``steady``: the best-named gesture, whatever its score)
+        and score; returns a `GestureEvent` when a hold starts, else None."""
         self._frame += 1
+        k = self.k
+        if self.steady:
+            label, score = self._steady(label, score)
+            k = 1
         if label == self._run_label:
             self._run_len += 1
             self._run_score += score
@@ -133,15 +174,29 @@ class HoldDecoder:
                 self._off = 0
                 return None
             self._off += 1
-            switched = label != self.none_label and label is not None and self._run_len >= self.k
+            switched = label != self.none_label and label is not None and self._run_len >= k
             if self._off >= self.release or switched:
                 self._hold = None
         if (self._hold is None and label != self.none_label and label is not None
-                and self._run_len >= self.k):
+                and self._run_len >= k):
             self._hold = (label, t)
             self._off = 0
             return GestureEvent(t, label, self._run_score / self._run_len, self._frame)
         return None
+
+
+    def _steady(self, named, score):
+        """This frame's label under ``steady``: the gesture the last k frames all named, if
+        their mean score reaches the threshold, with that mean; else none."""
+        recent = self._named
+        recent.append((named, float(score)))
+        if len(recent) > self.k:
+            del recent[0]
+        mean = sum(s for _, s in recent) / len(recent)
+        if (len(recent) == self.k and named != self.none_label and named is not None
+                and all(g == named for g, _ in recent) and mean >= self.threshold):
+            return named, mean
+        return self.none_label, mean
 
 
 class TrackHolds:
@@ -154,7 +209,7 @@ class TrackHolds:
 
     Parameters
     ----------
-    k, release, none_label
+    k, release, none_label, steady, threshold
         As `HoldDecoder`, for every track.
 
     Examples
@@ -168,11 +223,14 @@ class TrackHolds:
     ('positive', 0.2)
     """
 
-    def __init__(self, k=3, release=3, none_label="none"):
-        HoldDecoder(k=k, release=release, none_label=none_label)  # validates the parameters
+    def __init__(self, k=3, release=3, none_label="none", steady=False, threshold=0.0):
+        # validates the parameters
+        HoldDecoder(k=k, release=release, none_label=none_label, steady=steady, threshold=threshold)
         self.k = k
         self.release = release
         self.none_label = none_label
+        self.steady = steady
+        self.threshold = float(threshold)
         self.reset()
 
     def reset(self) -> None:
@@ -201,7 +259,8 @@ class TrackHolds:
         for tid, label, score in observations:
             dec = old.get(tid)
             if dec is None:
-                dec = HoldDecoder(k=self.k, release=self.release, none_label=self.none_label)
+                dec = HoldDecoder(k=self.k, release=self.release, none_label=self.none_label,
+                                  steady=self.steady, threshold=self.threshold)
             new[tid] = dec
             ev = dec.update(t, label, score)
             if ev is not None:

@@ -51,11 +51,14 @@ class RecognizerConfig:
     """Keyword parameters of `ColourEdgeROI`."""
     tracker: dict = field(default_factory=dict)
     """Keyword parameters of `HandTracker`."""
-    decoder: dict = field(default_factory=lambda: {"k": 4, "release": 3})
-    """Keyword parameters of `HoldDecoder`. k = 4 frames (0.13 s at 30 fps), chosen by what a
-    learner makes of it: through the camera channel, whose shortest pose is 6 frames, COACH
-    learned cart-pole (subjects 0 and 1, 40 episodes) with k = 4 and in no run with k = 8,
-    though k = 8 had fewer false alarms on held-out clips (see `handcoach.gestures.decoder`)."""
+    decoder: dict = field(default_factory=lambda: {"k": 6, "release": 3, "steady": True})
+    """Keyword parameters of `HoldDecoder` (its ``threshold`` is the classifier's). ``steady``:
+    a hold starts when a track's last k = 6 frames (0.2 s at 30 fps) all named one gesture with
+    a mean score at the "none" threshold (see `handcoach.gestures.decoder`: more detections than
+    4 frames each above it, the false alarms about the same). k is bounded by what a learner
+    makes of it: the camera channel's shortest pose is 6 frames, and with k = 8 (frames each
+    above the threshold) COACH learned cart-pole through it in no run. Models written before
+    `steady` keep their k = 4 frames each above the threshold."""
     per_track_holds: bool = True
     """One hold decoder per track (`TrackHolds`); False: one decoder fed the best-scoring
     track's label on each frame (models written before this setting existed)."""
@@ -405,9 +408,12 @@ class GestureRecognizer:
         self.model = model
         self.finder = HandFinder(model.config)
         c = model.config
-        self.decoder = TrackHolds(**c.decoder) if c.per_track_holds else HoldDecoder(**c.decoder)
         self._descriptor = model.descriptor
         self._classifier = model.classifier
+        # a steady decoder thresholds the mean score of a run at the classifier's "none" threshold
+        self._steady = bool(c.decoder.get("steady", False))
+        kw = {**c.decoder, "threshold": float(model.classifier.threshold)} if self._steady else c.decoder
+        self.decoder = TrackHolds(**kw) if c.per_track_holds else HoldDecoder(**kw)
         self._gestures = [str(g) for g in model.classifier.gestures_]
         self.vocabulary = None
         self._mask = None  # -inf on the scores of gestures outside the vocabulary
@@ -454,9 +460,10 @@ class GestureRecognizer:
         """Process one frame at time ``t`` (seconds); returns the holds that started on it."""
         start = time.perf_counter()
         obs = self.finder(frame, t)
-        best = None  # (score, label, box) of the most gesture-like track
+        best = None  # (score, label, box, named) of the most gesture-like track
         cache = {}
         seen = []  # (track_id, label, score) of every track, for per-track holds
+        steady = self._steady
         for tid, box, win in obs.tracks:
             prev = self._cache.get(tid)
             # Reusing a coasting track's last answer was measured worse (a hand that leaves
@@ -464,23 +471,25 @@ class GestureRecognizer:
             # window keeps its answer.
             if prev is not None and cv2.norm(win, prev[0], cv2.NORM_L1) <= self._reuse * win.size:
                 # the hand has not changed: same answer
-                label, score = prev[1], prev[2]
+                label, score, named = prev[1], prev[2], prev[3]
                 cache[tid] = prev
             else:
-                label, score, _ = self.classify(win)
-                cache[tid] = (win, label, score)
-            seen.append((tid, label, score))
+                label, score, s = self.classify(win)
+                named = self._gestures[int(np.argmax(s))]
+                cache[tid] = (win, label, score, named)
+            # a steady decoder thresholds runs of frames itself: it gets the name, not the label
+            seen.append((tid, named if steady else label, score))
             if label != self._classifier.none_label:
                 self.finder.learn_skin(box)  # the hand's colour, for the skin stage
             if best is None or score > best[0]:
-                best = (score, label, box)
+                best = (score, label, box, named)
         self._cache = cache
         # nothing tracked: no classification at all
-        score, label, box = best if best is not None else (0.0, "none", None)
+        score, label, box, named = best if best is not None else (0.0, "none", None, "none")
         if isinstance(self.decoder, TrackHolds):
             ev = self.decoder.update(t, seen)
         else:
-            ev = self.decoder.update(t, label, score)
+            ev = self.decoder.update(t, named if steady else label, score)
         self.last = FrameResult(t, obs.roi_box, box, label, score)
         self.seconds += time.perf_counter() - start
         self.frames += 1

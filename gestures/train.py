@@ -47,7 +47,7 @@ class TrainConfig:
     """Stage settings of the recogniser being trained (saved into the model)."""
     C_grid: tuple = (0.01, 0.03, 0.1)
     """Candidate SVM regularisations."""
-    threshold_grid: tuple = (-0.25, -0.125, 0.0, 0.125, 0.25, 0.5)
+    threshold_grid: tuple = (-0.25, -0.125, 0.0, 0.125, 0.25, 0.5, 0.625, 0.75)
     """Candidate "none" thresholds on the best gesture score."""
     n_splits: int = 4
     """Cross-validation folds (grouped by clip; fewer if there are fewer clips)."""
@@ -189,7 +189,8 @@ def replay_events(clips, decisions, gestures, threshold, collected, config):
 
     ``decisions`` ``(n, len(gestures))`` are scores of every collected window (from SVMs that
     did not see its clip); each clip's sampled frames are fed to `TrackHolds` (``k`` and
-    ``release`` divided by ``frame_step``) and the events matched to the segments by the
+    ``release`` divided by ``frame_step``; with the decoder's ``steady``, the best-named
+    gestures and ``threshold`` as its threshold) and the events matched to the segments by the
     evaluation's rules. Returns ``(hits, segments, false_alarms, minutes)``.
     """
     from handcoach.gestures.decoder import TrackHolds
@@ -199,10 +200,11 @@ def replay_events(clips, decisions, gestures, threshold, collected, config):
     dec = config.recognizer.decoder
     k = max(1, -(-int(dec.get("k", 8)) // step))
     release = max(1, -(-int(dec.get("release", 3)) // step))
+    steady = bool(dec.get("steady", False))
     names = np.asarray(gestures)
     best = decisions.argmax(axis=1)
     top = decisions.max(axis=1)
-    label = np.where(top >= threshold, names[best], NONE)
+    label = names[best] if steady else np.where(top >= threshold, names[best], NONE)
     hits = n_segments = n_false = 0
     minutes = 0.0
     groups, frames, tracks = collected["groups"], collected["frames"], collected["tracks"]
@@ -212,7 +214,7 @@ def replay_events(clips, decisions, gestures, threshold, collected, config):
         by_frame: dict = {}
         for j in idx[np.argsort(frames[idx], kind="stable")]:
             by_frame.setdefault(int(frames[j]), []).append((int(tracks[j]), str(label[j]), float(top[j])))
-        holds = TrackHolds(k=k, release=release)
+        holds = TrackHolds(k=k, release=release, steady=steady, threshold=float(threshold))
         events = []
         for i in range(0, clip.n_frames, step):
             ev = holds.update(i / clip.fps, by_frame.get(i, []))

@@ -34,7 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frame-step", type=int, default=2, metavar="N",
                         help="use every N-th frame (default 2)")
     parser.add_argument("--k", type=int, default=None, metavar="N",
-                        help="frames a gesture must be seen in a row (on one track) to start a hold (default 4)")
+                        help="frames in a row (on one track) that must all name a gesture, their mean score at "
+                             "the 'none' threshold, to start a hold (default 6)")
     parser.add_argument("--select", choices=("events", "frames"), default="events",
                         help="what cross-validation maximises: 'events' (F1 of the decoder's events "
                              "replayed on held-out clips; default) or 'frames' (balanced frame accuracy: "

@@ -82,3 +82,54 @@ def test_a_track_that_is_dropped_ends_its_hold():
 def test_track_holds_checks_its_parameters():
     with pytest.raises(ValueError, match="'k' parameter of HoldDecoder"):
         TrackHolds(k=0)
+
+
+def _feed_scores(dec, frames, fps=10.0):
+    """frames: (named gesture, score) per frame, for a steady decoder."""
+    return [ev for i, (g, s) in enumerate(frames) if (ev := dec.update(i / fps, g, s)) is not None]
+
+
+def test_steady_holds_a_gesture_whose_scores_hover_about_the_threshold():
+    # every other frame below 0.5: never k frames above it in a row, but a mean above it
+    frames = [("positive", 0.7 if i % 2 else 0.4) for i in range(8)]
+    assert _feed_scores(HoldDecoder(k=4, steady=False), [(g if s >= 0.5 else "none", s) for g, s in frames]) == []
+    events = _feed_scores(HoldDecoder(k=4, steady=True, threshold=0.5), frames)
+    assert [(e.gesture, e.frame) for e in events] == [("positive", 3)]
+    assert events[0].score == pytest.approx(0.55)
+
+
+def test_steady_needs_k_frames_of_one_name_and_a_mean_at_the_threshold():
+    dec = HoldDecoder(k=3, steady=True, threshold=0.5)
+    # high scores but the name flickers: no hold
+    assert _feed_scores(dec, [("reward", 2.0), ("punishment", 2.0)] * 3) == []
+    # one name, mean below the threshold: no hold
+    assert _feed_scores(HoldDecoder(k=3, steady=True, threshold=0.5), [("reward", 0.4)] * 6) == []
+    # "none" is never held, whatever its score
+    assert _feed_scores(HoldDecoder(k=3, steady=True, threshold=0.5), [("none", 3.0)] * 6) == []
+
+
+def test_steady_hold_ends_when_the_mean_drops_for_release_frames():
+    dec = HoldDecoder(k=2, release=2, steady=True, threshold=0.5)
+    frames = [("neutral", 1.0)] * 3 + [("neutral", 0.0)] * 3 + [("neutral", 1.0)] * 2
+    # frame 3's pair (1, 0) still reaches 0.5; frames 4 and 5 do not: the hold ends on 5, and
+    # frame 6's pair (0, 1) starts the next
+    assert [e.frame for e in _feed_scores(dec, frames)] == [1, 6]
+
+
+def test_steady_tracks_decode_each_track_alone():
+    holds = TrackHolds(k=3, steady=True, threshold=0.5)
+    out = []
+    for i in range(4):
+        # the hand (track 0) hovers about the threshold; a mover (track 1) flickers
+        obs = [(0, "reward", 0.6 if i % 2 else 0.45), (1, "positive" if i % 2 else "negative", 1.5)]
+        ev = holds.update(i / 10, obs)
+        if ev is not None:
+            out.append((ev.gesture, ev.frame))
+    assert out == [("reward", 2)]
+
+
+def test_threshold_must_be_finite():
+    with pytest.raises(ValueError, match="'threshold' parameter of HoldDecoder"):
+        HoldDecoder(steady=True, threshold=float("nan"))
+    with pytest.raises(ValueError, match="'steady' parameter of HoldDecoder"):
+        TrackHolds(steady="yes")
