@@ -13,6 +13,14 @@ The metrics are DESIGN.md's "Detection rate" section, exactly:
 - frame-level confusion over the five gestures and none (the classifier's label on each frame,
   "none" where nothing is tracked); ROI and tracking IoU on frames with annotated boxes;
   frames per second of the whole pipeline.
+
+Beside them, the operating points: the detection rate and false alarms had the "none"
+threshold been another (``OPERATING_THRESHOLDS``), the model's hold decoder replayed on every
+frame's track scores as the run recorded them (`FrameResult.tracks`). At the model's own
+threshold the replay is the run itself; at the others the tracks stay those of the run (the
+hand's colour model learns from the tracks read as gestures, so a real run at another threshold
+tracks a little differently). They show what a stricter or looser threshold trades
+(``report.md``'s table, ``operating.png``).
 """
 from __future__ import annotations
 
@@ -28,11 +36,14 @@ import numpy as np
 from handcoach.gestures.pipeline import GestureRecognizer
 from handcoach.gestures.roi import box_iou
 
-__all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "match_segments", "evaluate", "summarise", "by_groups"]
+__all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "match_segments", "evaluate",
+           "summarise", "by_groups", "operating_points"]
 
 PRE_MARGIN_S = 0.2
 POST_MARGIN_S = 0.3
 LABELS = ("positive", "negative", "reward", "punishment", "neutral", "none")
+OPERATING_THRESHOLDS = (-0.25, 0.0, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0, 1.25, 1.5)
+"""The "none" thresholds of the operating points (the model's own is added)."""
 
 
 def match_segments(segments, events, fps):
@@ -98,7 +109,7 @@ def _clip_run(recognizer, clip):
     ann = clip.annotation
     boxes = {b.frame: b.as_xywh() for b in (ann.boxes if ann is not None else ())}
     recognizer.reset()
-    events, truth, pred = [], [], []
+    events, truth, pred, times, tracks = [], [], [], [], []
     roi_iou, track_iou = [], []
     frames0, secs0 = recognizer.frames, recognizer.seconds
     try:
@@ -106,6 +117,8 @@ def _clip_run(recognizer, clip):
             for ev in recognizer.process(frame, t):
                 events.append((i, ev))
             last = recognizer.last
+            times.append(t)
+            tracks.append(last.tracks)
             g = ann.gesture_at(i) if ann is not None else None
             truth.append(g if g is not None else "none")
             pred.append(last.label)
@@ -118,7 +131,42 @@ def _clip_run(recognizer, clip):
     return {
         "events": events, "truth": truth, "pred": pred, "roi_iou": roi_iou, "track_iou": track_iou,
         "frames": recognizer.frames - frames0, "seconds": recognizer.seconds - secs0,
+        "times": times, "tracks": tracks,
     }
+
+
+def operating_points(model, clips, runs, thresholds=OPERATING_THRESHOLDS) -> list:
+    """Detection and false alarms at other "none" thresholds: ``model``'s hold decoder replayed
+    on the track scores ``runs`` recorded (see the module's docstring). One dict per threshold
+    (ascending; the model's own included and marked ``"model": True``)."""
+    from handcoach.gestures.decoder import HoldDecoder, TrackHolds
+
+    config = model.config
+    own = float(model.classifier.threshold)
+    none = model.classifier.none_label
+    steady = bool(config.decoder.get("steady", False))
+    out = []
+    for thr in sorted({float(t) for t in thresholds} | {own}):
+        kw = {**config.decoder, "threshold": thr} if steady else config.decoder
+        replayed = []
+        for clip, run in zip(clips, runs):
+            decoder = TrackHolds(**kw) if config.per_track_holds else HoldDecoder(**kw)
+            events = []
+            for i, (t, tracks) in enumerate(zip(run["times"], run["tracks"])):
+                # a steady decoder thresholds the runs itself; the other takes decided labels
+                seen = tracks if steady else [(tid, g if s >= thr else none, s) for tid, g, s in tracks]
+                if config.per_track_holds:
+                    ev = decoder.update(t, seen)
+                else:  # the best-scoring track's label, as the recogniser decodes it
+                    _, label, score = max(seen, key=lambda o: o[2]) if seen else (None, none, 0.0)
+                    ev = decoder.update(t, label, score)
+                if ev is not None:
+                    events.append((i, ev))
+            replayed.append({"events": events})
+        r = summarise(clips, replayed)
+        out.append({"threshold": thr, "model": thr == own,
+                    **{k: r[k] for k in ("mean_detection_rate", "false_alarms_per_minute", "latency_median_s")}})
+    return out
 
 
 def _meta_groups(clips):
@@ -277,6 +325,7 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
         "fps": frames / secs if secs > 0 else None,
         "frames": frames,
         "model": {"C": model.info.get("C"), "threshold": float(model.classifier.threshold)},
+        "operating_points": operating_points(model, clips, runs),
     })
     conditions = {}
     for key, groups in _meta_groups(clips).items():
@@ -295,6 +344,8 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
     ]
     _write_report(Path(report_dir), clips, runs, report)
     log(headline(report))
+    log("at other 'none' thresholds (the decoder replayed on the same tracks; report.md, "
+        "operating.png): " + ", ".join(_point(p) for p in report["operating_points"]))
     for key in by_split:
         for val, r in conditions[key].items():
             rate = r["mean_detection_rate"]
@@ -305,6 +356,13 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
                 f"{'-' if fa is None else f'{fa:.2f}'}, latency median "
                 f"{'-' if lat is None else f'{lat:.2f} s'}")
     return report
+
+
+def _point(p) -> str:
+    """One operating point as ``evaluate`` prints it: threshold (* the model's) detection / FA."""
+    det, fa = p["mean_detection_rate"], p["false_alarms_per_minute"]
+    return (f"{p['threshold']:g}{'*' if p['model'] else ''} {'-' if det is None else f'{100 * det:.0f} %'}"
+            f" / {'-' if fa is None else f'{fa:.1f}'}")
 
 
 def headline(report) -> str:
@@ -341,8 +399,9 @@ def _write_report(report_dir: Path, clips, runs, report):
             json.dump(report, fh, indent=2)
         (tmp / "report.md").write_text(_markdown(report))
         _confusion_png(tmp / "confusion.png", report)
+        _operating_png(tmp / "operating.png", report)
         report_dir.mkdir(parents=True, exist_ok=True)
-        for name in ("events.csv", "report.json", "report.md", "confusion.png"):
+        for name in ("events.csv", "report.json", "report.md", "confusion.png", "operating.png"):
             os.replace(tmp / name, report_dir / name)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -381,6 +440,14 @@ def _markdown(r) -> str:
             for val, s in vals.items():
                 lines.append(f"| {key} | {val} | {s['clips']} | {s['segments']} | {pct(s['mean_detection_rate'])} "
                              f"| {num(s['false_alarms_per_minute'], '{:.2f}')} | {num(s['latency_median_s'])} |")
+    if r.get("operating_points"):
+        lines += ["", "## Operating points (the decoder replayed at other \"none\" thresholds, same tracks)", "",
+                  "| threshold | mean detection | false alarms/min | latency median |", "|---|---|---|---|"]
+        for p in r["operating_points"]:
+            mark = " (the model's)" if p["model"] else ""
+            lines.append(f"| {p['threshold']:g}{mark} | {pct(p['mean_detection_rate'])} "
+                         f"| {num(p['false_alarms_per_minute'], '{:.2f}')} | {num(p['latency_median_s'])} |")
+        lines += ["", "![operating points](operating.png)"]
     lines += ["", "![confusion](confusion.png)", ""]
     return "\n".join(lines)
 
@@ -406,6 +473,38 @@ def _confusion_png(path, r):
     ax.set_ylabel("annotated")
     ax.set_title(f"frame-level confusion (accuracy {100 * (r['frame_accuracy'] or 0):.1f} %)")
     fig.colorbar(im, ax=ax, fraction=0.046)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _operating_png(path, r):
+    """Detection rate against false alarms per minute, one point per threshold."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pts = [p for p in r["operating_points"]
+           if p["mean_detection_rate"] is not None and p["false_alarms_per_minute"] is not None]
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    if pts:
+        fa = [p["false_alarms_per_minute"] for p in pts]
+        det = [100 * p["mean_detection_rate"] for p in pts]
+        ax.plot(fa, det, "o-", color="tab:blue", ms=4)
+        for p, x, y in zip(pts, fa, det):
+            ax.annotate(f"{p['threshold']:g}", (x, y), textcoords="offset points", xytext=(4, -10), fontsize=7)
+            if p["model"]:
+                ax.plot([x], [y], "o", ms=9, mfc="none", mec="tab:red", label="the model's threshold")
+    ax.axhline(95, color="grey", ls="--", lw=0.8)
+    ax.axvline(0.5, color="grey", ls="--", lw=0.8)
+    ax.set_xscale("symlog", linthresh=1.0)
+    ax.set_xlabel("false alarms per minute")
+    ax.set_ylabel("mean detection rate (%)")
+    ax.set_ylim(0, 100)
+    ax.set_title("operating points (decoder replayed, same tracks)")
+    if any(p["model"] for p in pts):
+        ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

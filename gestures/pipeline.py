@@ -372,6 +372,10 @@ class FrameResult:
     box: tuple | None
     label: str
     score: float
+    tracks: tuple = ()
+    """``(track_id, gesture, score)`` of every track classified on the frame: the gesture its
+    window scored best for (even below the "none" threshold) and that score — what a decoder
+    at another threshold would have seen (`handcoach.gestures.evaluate`'s operating points)."""
 
 
 class GestureRecognizer:
@@ -463,6 +467,7 @@ class GestureRecognizer:
         best = None  # (score, label, box, named) of the most gesture-like track
         cache = {}
         seen = []  # (track_id, label, score) of every track, for per-track holds
+        named_scores = []  # (track_id, named, score) of every track
         steady = self._steady
         for tid, box, win in obs.tracks:
             prev = self._cache.get(tid)
@@ -479,6 +484,7 @@ class GestureRecognizer:
                 cache[tid] = (win, label, score, named)
             # a steady decoder thresholds runs of frames itself: it gets the name, not the label
             seen.append((tid, named if steady else label, score))
+            named_scores.append((tid, named, score))
             if label != self._classifier.none_label:
                 self.finder.learn_skin(box)  # the hand's colour, for the skin stage
             if best is None or score > best[0]:
@@ -490,7 +496,7 @@ class GestureRecognizer:
             ev = self.decoder.update(t, seen)
         else:
             ev = self.decoder.update(t, named if steady else label, score)
-        self.last = FrameResult(t, obs.roi_box, box, label, score)
+        self.last = FrameResult(t, obs.roi_box, box, label, score, tuple(named_scores))
         self.seconds += time.perf_counter() - start
         self.frames += 1
         return [] if ev is None else [ev]

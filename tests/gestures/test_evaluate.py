@@ -62,7 +62,8 @@ def test_evaluate_writes_every_report_file_with_the_metrics(synth_clips, synth_m
     clips = list_clips(synth_clips)
     report = evaluate(synth_model, clips, tmp_path / "r", progress=False, log=lambda *a: None)
     out = tmp_path / "r"
-    assert {p.name for p in out.iterdir()} == {"events.csv", "report.json", "report.md", "confusion.png"}
+    assert {p.name for p in out.iterdir()} == {"events.csv", "report.json", "report.md", "confusion.png",
+                                               "operating.png"}
     stored = json.loads((out / "report.json").read_text())
     assert stored["segments"] == 20 and stored["clips"] == 5
     assert stored["mean_detection_rate"] == report["mean_detection_rate"]
@@ -73,6 +74,31 @@ def test_evaluate_writes_every_report_file_with_the_metrics(synth_clips, synth_m
     assert "skin" in stored["conditions"]
     assert stored["roi_iou_mean"] > 0.5 and stored["fps"] > 0
     assert "mean detection rate" in (out / "report.md").read_text()
+
+
+def test_the_operating_point_at_the_models_threshold_is_the_run_itself(synth_clips, synth_model, tmp_path):
+    report = evaluate(synth_model, list_clips(synth_clips), tmp_path / "r", progress=False, log=lambda *a: None)
+    points = report["operating_points"]
+    own = [p for p in points if p["model"]]
+    assert len(own) == 1 and own[0]["threshold"] == pytest.approx(float(synth_model.classifier.threshold))
+    assert own[0]["mean_detection_rate"] == report["mean_detection_rate"]
+    assert own[0]["false_alarms_per_minute"] == report["false_alarms_per_minute"]
+    assert [p["threshold"] for p in points] == sorted(p["threshold"] for p in points)
+    # a threshold above every score the SVMs gave holds nothing: no detection, no false alarm
+    top = [p for p in points if p["threshold"] == max(q["threshold"] for q in points)][0]
+    assert top["threshold"] >= 1.5 and top["false_alarms_per_minute"] <= report["false_alarms_per_minute"]
+    assert "Operating points" in (tmp_path / "r" / "report.md").read_text()
+
+
+def test_operating_points_replay_a_frame_by_frame_decoder_too(synth_clips, synth_model, tmp_path):
+    import dataclasses
+
+    old = dataclasses.replace(synth_model, config=dataclasses.replace(
+        synth_model.config, decoder={"k": 4, "release": 3}))
+    report = evaluate(old, list_clips(synth_clips), tmp_path / "r", progress=False, log=lambda *a: None)
+    own = [p for p in report["operating_points"] if p["model"]][0]
+    assert own["mean_detection_rate"] == report["mean_detection_rate"]
+    assert own["false_alarms_per_minute"] == report["false_alarms_per_minute"]
 
 
 def test_a_frame_of_the_wrong_size_names_the_clip_and_writes_nothing(synth_model, tmp_path):
