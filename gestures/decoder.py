@@ -17,9 +17,13 @@ two held-out sets (the same SVMs and tracks), k = 4 frames each above the thresh
 detection 75.7 % / 72.8 %, false alarms 3.38 / 4.32 per minute; ``steady`` k = 6 at 0.5
 85.8 % / 77.7 %, 4.64 / 3.24 — but on a third set rendered afterwards 76.1 % / 10.4 against
 70.1 % / 6.5: more detections, and more false alarms at the same threshold. With the threshold
-chosen by the cross-validation for it (0.75), models trained with ``steady`` k = 6 detect as
+chosen by the cross-validation for it (0.75), a model trained with ``steady`` k = 6 detects as
 much with fewer false alarms on all three sets (76.9 / 72.8 / 67.1 %, 2.11 / 3.78 / 4.68 per
-minute; k = 4 each above its threshold: 75.7 / 72.8 / 70.1 %, 3.38 / 4.32 / 6.48).
+minute; k = 4 each above its threshold: 75.7 / 72.8 / 70.1 %, 3.38 / 4.32 / 6.48). But it
+teaches more slowly through the camera channel: it reads fewer of the posed corrections (40 %
+of the frames against 46 %, more of them right: 81 % against 72 %), and in Table 1's
+hand-gesture column (15 subjects, COACH) the same 11 subjects reach AP 5,000 but at a median
+episode of 22 against 16. So it is not the default (`train-gestures --steady`).
 
 `TrackHolds` runs one `HoldDecoder` per tracked candidate: the hand's run of frames is not
 broken by another mover that scores higher on a frame or two, so a longer ``k`` (steadier

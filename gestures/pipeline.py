@@ -22,7 +22,7 @@ from handcoach.gestures.decoder import GestureEvent, HoldDecoder, TrackHolds
 from handcoach.gestures.roi import ColourEdgeROI, MotionROI, SkinBox, box_iou
 from handcoach.gestures.tracking import HandTracker
 
-__all__ = ["RecognizerConfig", "HandFinder", "HandObservation", "GestureRecognizer", "FrameResult",
+__all__ = ["RecognizerConfig", "STEADY_DECODER", "HandFinder", "HandObservation", "GestureRecognizer", "FrameResult",
            "iter_capture"]
 
 
@@ -51,14 +51,14 @@ class RecognizerConfig:
     """Keyword parameters of `ColourEdgeROI`."""
     tracker: dict = field(default_factory=dict)
     """Keyword parameters of `HandTracker`."""
-    decoder: dict = field(default_factory=lambda: {"k": 6, "release": 3, "steady": True})
-    """Keyword parameters of `HoldDecoder` (its ``threshold`` is the classifier's). ``steady``:
-    a hold starts when a track's last k = 6 frames (0.2 s at 30 fps) all named one gesture with
-    a mean score at the "none" threshold (see `handcoach.gestures.decoder`: more detections than
-    4 frames each above it, the false alarms about the same). k is bounded by what a learner
-    makes of it: the camera channel's shortest pose is 6 frames, and with k = 8 (frames each
-    above the threshold) COACH learned cart-pole through it in no run. Models written before
-    `steady` keep their k = 4 frames each above the threshold."""
+    decoder: dict = field(default_factory=lambda: {"k": 4, "release": 3})
+    """Keyword parameters of `HoldDecoder` (with ``steady``, its ``threshold`` is the
+    classifier's). k = 4 frames each above the "none" threshold (0.13 s at 30 fps), chosen by
+    what a learner makes of it: through the camera channel, whose shortest pose is 6 frames,
+    COACH learned cart-pole (subjects 0 and 1, 40 episodes) with k = 4 and in no run with k = 8,
+    though k = 8 had fewer false alarms on held-out clips. ``STEADY_DECODER`` (`train-gestures
+    --steady`) has fewer false alarms on held-out renders at the same detection rate and teaches
+    more slowly through the camera channel (see `handcoach.gestures.decoder`)."""
     per_track_holds: bool = True
     """One hold decoder per track (`TrackHolds`); False: one decoder fed the best-scoring
     track's label on each frame (models written before this setting existed)."""
@@ -131,6 +131,11 @@ class RecognizerConfig:
         d = {"skin": None, "skin_regions": 0, **d}
         # a saved configuration without the setting decoded the best track only
         return cls(**{"per_track_holds": False, **d})
+
+
+STEADY_DECODER = {"k": 6, "release": 3, "steady": True}
+"""`RecognizerConfig.decoder` of `train-gestures --steady`: a hold starts when a track's last 6
+frames all name one gesture with a mean score at the "none" threshold."""
 
 
 @dataclass

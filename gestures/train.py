@@ -47,8 +47,9 @@ class TrainConfig:
     """Stage settings of the recogniser being trained (saved into the model)."""
     C_grid: tuple = (0.01, 0.03, 0.1)
     """Candidate SVM regularisations."""
-    threshold_grid: tuple = (-0.25, -0.125, 0.0, 0.125, 0.25, 0.5, 0.625, 0.75)
-    """Candidate "none" thresholds on the best gesture score."""
+    threshold_grid: tuple = (-0.25, -0.125, 0.0, 0.125, 0.25, 0.5)
+    """Candidate "none" thresholds on the best gesture score (`train-gestures --steady` adds
+    0.625 and 0.75: the mean of a steady run scores higher than its frames' least)."""
     n_splits: int = 4
     """Cross-validation folds (grouped by clip; fewer if there are fewer clips)."""
     frame_step: int = 2

@@ -131,9 +131,8 @@ class Design:
     keyboard's 0.2-0.8 s moved later by the camera channel's own delay (forming the gesture,
     0.3 s, plus the recogniser's k = 4 frames at 30 fps; `CameraStudio.credit_window`). None
     keeps the learners' own. Measured with an oracle recogniser: with 0.2-0.8 s COACH learned
-    for none of subjects 0-2, with 0.6-1.2 s for all three. (A model with the 6-frame steady
-    decoder, the default since issue 5's seventh session, puts the channel's own at 0.7-1.3 s;
-    the designs keep 0.6-1.2, with which their hand-gesture column was measured.)"""
+    for none of subjects 0-2, with 0.6-1.2 s for all three. (A `train-gestures --steady`
+    model's 6-frame decoder puts the channel's own at 0.7-1.3 s; the designs keep 0.6-1.2.)"""
     after_end_s: float = 0.8
     """How long a subject's reaction to the end of an episode still counts (the fall they have
     just seen), credited to the episode's last steps: the upper end of the learners' credit

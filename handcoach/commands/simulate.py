@@ -43,8 +43,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--credit", type=float, nargs=2, metavar=("LOW", "HIGH"),
                         help="credit window in seconds for the learner's uniform delay "
                              "(default the learner's: 0.2 0.8; with --channel camera, moved later by "
-                             "the channel's delay: 0.7 1.3 for the default 6-frame decoder, 0.6 1.2 for models "
-                             "with a 4-frame one)")
+                             "the channel's delay: 0.6 1.2 for the default 4-frame decoder, 0.7 1.3 for a "
+                             "--steady model's 6 frames)")
     parser.add_argument("--after-end", type=float, metavar="S",
                         help="seconds after an episode ends during which the teacher's reaction "
                              "to its end still counts, credited to its last steps (default 0: "

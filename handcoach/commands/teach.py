@@ -62,7 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--credit", type=float, nargs=2, metavar=("LOW", "HIGH"),
                         help="credit window in seconds for the learner's uniform delay (default: "
                              "0.2 0.8 with --keyboard; with gestures that window moved later by the "
-                             "gesture channel's delay, 0.7 1.3 for a 30 fps video and the default 6-frame decoder)")
+                             "gesture channel's delay, 0.6 1.2 for a 30 fps video and the default k=4 decoder)")
     parser.add_argument("--fps", type=float, help="--video: frame rate of a frame folder (default the container's)")
     parser.add_argument("--save-video", type=Path, metavar="F.mkv",
                         help="--camera: record the frames the session saw (FFV1), for an exact replay")

@@ -18,6 +18,7 @@ example:
   handcoach train-gestures train -o model
   handcoach train-gestures train -o model_hog --hog-cell 8   # LBP + HOG
   handcoach train-gestures train -o model_fast --jitter 0    # no jittered windows: less training time
+  handcoach train-gestures train -o model_steady --steady   # fewer false alarms, slower teaching by camera
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
   handcoach evaluate-gestures model other_clips --report report
 """
@@ -34,8 +35,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--frame-step", type=int, default=2, metavar="N",
                         help="use every N-th frame (default 2)")
     parser.add_argument("--k", type=int, default=None, metavar="N",
-                        help="frames in a row (on one track) that must all name a gesture, their mean score at "
-                             "the 'none' threshold, to start a hold (default 6)")
+                        help="frames a gesture must be seen in a row (on one track) to start a hold "
+                             "(default 4, each above the 'none' threshold; with --steady 6, their mean)")
+    parser.add_argument("--steady", action="store_true",
+                        help="a hold starts when a track's last k frames all name one gesture with a mean "
+                             "score at the 'none' threshold (k = 6): fewer false alarms on held-out renders "
+                             "at the same detection rate, slower teaching through the camera channel")
     parser.add_argument("--select", choices=("events", "frames"), default="events",
                         help="what cross-validation maximises: 'events' (F1 of the decoder's events "
                              "replayed on held-out clips; default) or 'frames' (balanced frame accuracy: "
@@ -55,6 +60,7 @@ def run(args) -> int:
 
     from handcoach.datasets import list_clips
     from handcoach.gestures import RecognizerConfig, TrainConfig, save_model, train_model
+    from handcoach.gestures.pipeline import STEADY_DECODER
 
     if args.output.is_dir():
         raise ValueError(f"{args.output}: is a folder; -o takes the path of the model file to write.")
@@ -62,6 +68,10 @@ def run(args) -> int:
     per_folder = [(folder, list_clips(folder)) for folder in folders]
     clips = [c for _, cs in per_folder for c in cs]
     recognizer = RecognizerConfig()
+    threshold_grid = TrainConfig.threshold_grid
+    if args.steady:
+        recognizer = replace(recognizer, decoder=dict(STEADY_DECODER))
+        threshold_grid = threshold_grid + (0.625, 0.75)  # a run's mean scores above its least frame
     if args.k is not None:
         if args.k < 1:
             raise ValueError(f"--k must be >= 1. Got {args.k} instead.")
@@ -71,6 +81,7 @@ def run(args) -> int:
     if args.jitter < 0:
         raise ValueError(f"--jitter must be >= 0 (0: the annotated box only). Got {args.jitter} instead.")
     config = TrainConfig(recognizer=recognizer, n_splits=max(2, args.folds), frame_step=args.frame_step,
+                         threshold_grid=threshold_grid,
                          seed=args.seed, select=args.select, jitter=args.jitter,
                          lbp={"hog_cell": args.hog_cell} if args.hog_cell else {})
     model = train_model(clips, config, progress=not args.quiet)

@@ -16,6 +16,18 @@ def test_train_then_evaluate_from_the_command_line(synth_clips, tmp_path, capsys
     assert json.loads((report / "report.json").read_text())["clips"] == 5
 
 
+def test_train_gestures_steady_writes_a_steady_decoder_cross_validated_over_the_wider_grid(synth_clips, tmp_path, capsys):
+    from handcoach.gestures import load_model
+    from handcoach.gestures.pipeline import STEADY_DECODER
+
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet",
+                 "--steady"]) == 0
+    out = capsys.readouterr().out
+    assert "threshold=0.75" in out  # the grid reaches the higher thresholds a run's mean needs
+    assert load_model(model).config.decoder == STEADY_DECODER
+
+
 def test_an_empty_clip_folder_is_a_one_line_error(tmp_path, capsys):
     (tmp_path / "clips").mkdir()
     assert main(["train-gestures", str(tmp_path / "clips"), "-o", str(tmp_path / "m")]) == 2

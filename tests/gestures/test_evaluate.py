@@ -90,12 +90,14 @@ def test_the_operating_point_at_the_models_threshold_is_the_run_itself(synth_cli
     assert "Operating points" in (tmp_path / "r" / "report.md").read_text()
 
 
-def test_operating_points_replay_a_frame_by_frame_decoder_too(synth_clips, synth_model, tmp_path):
+def test_operating_points_replay_a_steady_decoder_too(synth_clips, synth_model, tmp_path):
     import dataclasses
 
-    old = dataclasses.replace(synth_model, config=dataclasses.replace(
-        synth_model.config, decoder={"k": 4, "release": 3}))
-    report = evaluate(old, list_clips(synth_clips), tmp_path / "r", progress=False, log=lambda *a: None)
+    from handcoach.gestures.pipeline import STEADY_DECODER
+
+    steady = dataclasses.replace(synth_model, config=dataclasses.replace(
+        synth_model.config, decoder=dict(STEADY_DECODER)))
+    report = evaluate(steady, list_clips(synth_clips), tmp_path / "r", progress=False, log=lambda *a: None)
     own = [p for p in report["operating_points"] if p["model"]][0]
     assert own["mean_detection_rate"] == report["mean_detection_rate"]
     assert own["false_alarms_per_minute"] == report["false_alarms_per_minute"]

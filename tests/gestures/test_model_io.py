@@ -101,20 +101,20 @@ def test_a_model_saved_before_per_track_holds_keeps_decoding_the_best_track(synt
     assert type(GestureRecognizer(old).decoder) is HoldDecoder
 
 
-def test_a_new_model_decodes_steadily_at_its_threshold_and_an_old_one_frame_by_frame(synth_model, tmp_path):
+def test_a_steady_model_decodes_at_its_own_threshold_and_the_default_frame_by_frame(synth_model, tmp_path):
+    import dataclasses
+
+    from handcoach.gestures.pipeline import STEADY_DECODER
+
     path = save_model(synth_model, tmp_path / "model")
-    new = GestureRecognizer(load_model(path)).decoder
-    assert new.steady and new.threshold == pytest.approx(float(synth_model.classifier.threshold))
-    # a model saved before `steady` (its decoder settings without it) keeps k frames each above
-    with np.load(path) as z:
-        arrays = {k: z[k] for k in z.files}
-    header = json.loads(arrays["header"].tobytes())
-    header["config"]["decoder"] = {"k": 4, "release": 3}
-    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
-    with open(path, "wb") as fh:
-        np.savez(fh, **arrays)
-    old = GestureRecognizer(load_model(path)).decoder
-    assert not old.steady and old.k == 4
+    default = GestureRecognizer(load_model(path)).decoder
+    assert not default.steady and default.k == 4
+    steady = dataclasses.replace(synth_model, config=dataclasses.replace(
+        synth_model.config, decoder=dict(STEADY_DECODER)))
+    path = save_model(steady, tmp_path / "steady")
+    dec = GestureRecognizer(load_model(path)).decoder
+    assert dec.steady and dec.k == 6
+    assert dec.threshold == pytest.approx(float(synth_model.classifier.threshold))
 
 
 def test_a_model_with_hog_reloads_identically_and_one_saved_before_the_setting_reads_lbp_only(
