@@ -22,7 +22,7 @@ much with fewer false alarms on all three sets (76.9 / 72.8 / 67.1 %, 2.11 / 3.7
 minute; k = 4 each above its threshold: 75.7 / 72.8 / 70.1 %, 3.38 / 4.32 / 6.48). But it
 teaches more slowly through the camera channel: it reads fewer of the posed corrections (40 %
 of the frames against 46 %, more of them right: 81 % against 72 %), and in Table 1's
-hand-gesture column (15 subjects, COACH) the same 11 subjects reach AP 5,000 but at a median
+hand-gesture column (15 subjects, COACH) 11 reach AP 5,000, as with the default, but at a median
 episode of 22 against 16. So it is not the default (`train-gestures --steady`).
 
 `TrackHolds` runs one `HoldDecoder` per tracked candidate: the hand's run of frames is not
