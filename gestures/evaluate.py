@@ -139,7 +139,7 @@ def operating_points(model, clips, runs, thresholds=OPERATING_THRESHOLDS) -> lis
     """Detection and false alarms at other "none" thresholds: ``model``'s hold decoder replayed
     on the track scores ``runs`` recorded (see the module's docstring). One dict per threshold
     (ascending; the model's own included and marked ``"model": True``)."""
-    from handcoach.gestures.decoder import HoldDecoder, TrackHolds
+    from handcoach.gestures.pipeline import make_decoder
 
     config = model.config
     own = float(model.classifier.threshold)
@@ -147,10 +147,9 @@ def operating_points(model, clips, runs, thresholds=OPERATING_THRESHOLDS) -> lis
     steady = bool(config.decoder.get("steady", False))
     out = []
     for thr in sorted({float(t) for t in thresholds} | {own}):
-        kw = {**config.decoder, "threshold": thr} if steady else config.decoder
         replayed = []
         for clip, run in zip(clips, runs):
-            decoder = TrackHolds(**kw) if config.per_track_holds else HoldDecoder(**kw)
+            decoder = make_decoder(config, thr)
             events = []
             for i, (t, tracks) in enumerate(zip(run["times"], run["tracks"])):
                 # a steady decoder thresholds the runs itself; the other takes decided labels

@@ -138,6 +138,15 @@ STEADY_DECODER = {"k": 6, "release": 3, "steady": True}
 frames all name one gesture with a mean score at the "none" threshold."""
 
 
+def make_decoder(config: RecognizerConfig, threshold: float):
+    """The hold decoder ``config`` asks for: `TrackHolds` (per track) or one `HoldDecoder`; a
+    ``steady`` one thresholds the mean score of a run at ``threshold`` (the classifier's)."""
+    kw = config.decoder
+    if kw.get("steady", False):
+        kw = {**kw, "threshold": float(threshold)}
+    return TrackHolds(**kw) if config.per_track_holds else HoldDecoder(**kw)
+
+
 @dataclass
 class HandObservation:
     """What `HandFinder` saw on one frame (boxes in frame pixels, ``(x, y, w, h)``)."""
@@ -419,10 +428,8 @@ class GestureRecognizer:
         c = model.config
         self._descriptor = model.descriptor
         self._classifier = model.classifier
-        # a steady decoder thresholds the mean score of a run at the classifier's "none" threshold
         self._steady = bool(c.decoder.get("steady", False))
-        kw = {**c.decoder, "threshold": float(model.classifier.threshold)} if self._steady else c.decoder
-        self.decoder = TrackHolds(**kw) if c.per_track_holds else HoldDecoder(**kw)
+        self.decoder = make_decoder(c, model.classifier.threshold)
         self._gestures = [str(g) for g in model.classifier.gestures_]
         self.vocabulary = None
         self._mask = None  # -inf on the scores of gestures outside the vocabulary
