@@ -67,3 +67,36 @@ def test_a_negative_hog_cell_is_a_one_line_error(synth_clips, tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--hog-cell must be >= 0" in err and "Got -1" in err
     assert not (tmp_path / "m").exists()
+
+
+def test_evaluating_at_another_threshold_can_save_that_model_and_keeps_the_original(synth_clips, synth_model,
+                                                                                    tmp_path, capsys):
+    from handcoach.gestures import load_model, save_model
+
+    model = save_model(synth_model, tmp_path / "model")
+    before = model.read_bytes()
+    out = tmp_path / "model_strict"
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r"),
+                 "--threshold", "1.25", "--save-model", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "running at the 'none' threshold 1.25" in printed and f"wrote {out}" in printed
+    strict = load_model(out)
+    assert strict.classifier.threshold == 1.25
+    assert strict.info["threshold_set"]["was"] == float(synth_model.classifier.threshold)
+    assert json.loads((tmp_path / "r" / "report.json").read_text())["model"]["threshold"] == 1.25
+    assert model.read_bytes() == before  # MODEL itself is untouched
+    np_coef = strict.classifier.coef_ - synth_model.classifier.coef_
+    assert not np_coef.any()  # only the threshold changed
+
+
+def test_save_model_needs_a_threshold_and_a_new_file(synth_clips, synth_model, tmp_path, capsys):
+    from handcoach.gestures import save_model
+
+    model = save_model(synth_model, tmp_path / "model")
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r"),
+                 "--save-model", str(tmp_path / "m2")]) == 2
+    assert "give --threshold" in capsys.readouterr().err
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r"),
+                 "--threshold", "1", "--save-model", str(model)]) == 2
+    assert "is MODEL itself" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
