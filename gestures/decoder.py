@@ -40,6 +40,7 @@ the camera channel for subjects 0 and 1 within 40 episodes, and in none of 4 run
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, replace
 
 from handcoach.gestures.roi import _check_number
@@ -153,7 +154,7 @@ class HoldDecoder:
         self._hold = None          # (gesture, start_t)
         self._off = 0              # frames since the held gesture was last seen
         self._frame = -1
-        self._named = []           # steady: the last k (gesture, score) frames
+        self._named = deque(maxlen=self.k)  # steady: the last k (gesture, score) frames
 
     @property
     def current_hold(self):
@@ -188,14 +189,11 @@ class HoldDecoder:
             return GestureEvent(t, label, self._run_score / self._run_len, self._frame)
         return None
 
-
     def _steady(self, named, score):
         """This frame's label under ``steady``: the gesture the last k frames all named, if
         their mean score reaches the threshold, with that mean; else none."""
         recent = self._named
         recent.append((named, float(score)))
-        if len(recent) > self.k:
-            del recent[0]
         mean = sum(s for _, s in recent) / len(recent)
         if (len(recent) == self.k and named != self.none_label and named is not None
                 and all(g == named for g, _ in recent) and mean >= self.threshold):

@@ -84,10 +84,20 @@ def test_the_operating_point_at_the_models_threshold_is_the_run_itself(synth_cli
     assert own[0]["mean_detection_rate"] == report["mean_detection_rate"]
     assert own[0]["false_alarms_per_minute"] == report["false_alarms_per_minute"]
     assert [p["threshold"] for p in points] == sorted(p["threshold"] for p in points)
-    # a threshold above every score the SVMs gave holds nothing: no detection, no false alarm
-    top = [p for p in points if p["threshold"] == max(q["threshold"] for q in points)][0]
-    assert top["threshold"] >= 1.5 and top["false_alarms_per_minute"] <= report["false_alarms_per_minute"]
     assert "Operating points" in (tmp_path / "r" / "report.md").read_text()
+
+
+def test_a_threshold_above_every_score_holds_nothing(synth_clips, synth_model):
+    from handcoach.gestures import GestureRecognizer
+    from handcoach.gestures.evaluate import _clip_run, operating_points
+
+    clips = list_clips(synth_clips)
+    rec = GestureRecognizer(synth_model)
+    runs = [_clip_run(rec, c) for c in clips]
+    assert any(r["events"] for r in runs)  # the model's own threshold does hold gestures
+    top = max(s for r in runs for tracks in r["tracks"] for _, _, s in tracks)
+    point = [p for p in operating_points(synth_model, clips, runs, thresholds=(top + 1.0,)) if not p["model"]][0]
+    assert point["mean_detection_rate"] == 0.0 and point["false_alarms_per_minute"] == 0.0
 
 
 def test_operating_points_replay_a_steady_decoder_too(synth_clips, synth_model, tmp_path):
