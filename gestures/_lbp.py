@@ -77,7 +77,8 @@ def code_table(P: int, method: str) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def lbp_histograms(window, padded, rows, drs, cols, dcs, pad, table, offset, mask_zero, bits, hist):  # pragma: no cover - compiled
+def lbp_histograms(window, padded, rows, drs, cols, dcs, pad, table, offset, mask_zero, bits, hist,
+                   t, bits_lo, hist_lo):  # pragma: no cover - compiled
     """Count the LBP code of every pixel of ``window`` into ``hist[offset[pixel] + code]``.
 
     ``padded``: a float64 scratch of shape ``(h + 2 pad, w + 2 pad)`` whose border is zero
@@ -85,6 +86,11 @@ def lbp_histograms(window, padded, rows, drs, cols, dcs, pad, table, offset, mas
     from `neighbour_tables`; ``table``: from `code_table`; ``offset``: the (h w,) first bin of
     each pixel's cell; ``mask_zero``: leave pixels of value 0 out; ``bits``: (h w,) int64
     scratch. ``hist`` is zeroed first.
+
+    With ``bits_lo`` and ``hist_lo`` the sizes of ``bits`` and ``hist`` (local ternary patterns,
+    threshold ``t`` > 0), a bit of the upper code is set when the neighbour is >= centre + t and
+    one of the lower code (counted into ``hist_lo``) when it is <= centre - t. With empty ones
+    and ``t`` = 0, the codes are scikit-image's LBP.
     """
     h, w = window.shape
     P = rows.shape[0]
@@ -93,8 +99,11 @@ def lbp_histograms(window, padded, rows, drs, cols, dcs, pad, table, offset, mas
     for r in range(h):
         for c in range(w):
             flat[(r + pad) * W + c + pad] = window[r, c]
+    lower = bits_lo.shape[0] > 0
     for k in range(h * w):
         bits[k] = 0
+        if lower:
+            bits_lo[k] = 0
     for i in range(P):  # neighbour by neighbour: rows of contiguous reads, no branch per bit
         on_grid = True
         for r in range(h):
@@ -111,7 +120,10 @@ def lbp_histograms(window, padded, rows, drs, cols, dcs, pad, table, offset, mas
             base = r * w
             if on_grid:  # both weights 0: the interpolation returns the pixel itself, exactly
                 for c in range(w):
-                    bits[base + c] |= np.int64(flat[o0 + cols[i, c, 0]] - flat[centre + c] >= 0) << i
+                    d = flat[o0 + cols[i, c, 0]] - flat[centre + c]
+                    bits[base + c] |= np.int64(d >= t) << i
+                    if lower:
+                        bits_lo[base + c] |= np.int64(-d >= t) << i
                 continue
             for c in range(w):
                 c0 = cols[i, c, 0]
@@ -119,12 +131,19 @@ def lbp_histograms(window, padded, rows, drs, cols, dcs, pad, table, offset, mas
                 dc = dcs[i, c]
                 top = (1 - dc) * flat[o0 + c0] + dc * flat[o0 + c1]
                 bottom = (1 - dc) * flat[o1 + c0] + dc * flat[o1 + c1]
-                bits[base + c] |= np.int64((1 - dr) * top + dr * bottom - flat[centre + c] >= 0) << i
+                d = (1 - dr) * top + dr * bottom - flat[centre + c]
+                bits[base + c] |= np.int64(d >= t) << i
+                if lower:
+                    bits_lo[base + c] |= np.int64(-d >= t) << i
     for k in range(hist.shape[0]):
         hist[k] = 0.0
+        if lower:
+            hist_lo[k] = 0.0
     for r in range(h):
         for c in range(w):
             if mask_zero and window[r, c] == 0:
                 continue
             k = r * w + c
             hist[offset[k] + table[bits[k]]] += 1.0
+            if lower:
+                hist_lo[offset[k] + table[bits_lo[k]]] += 1.0

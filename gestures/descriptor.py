@@ -15,6 +15,16 @@ hand's outline a strong gradient, and the outline is what tells a raised finger 
 (measured on held-out renders, issue 5: `train-gestures --hog-cell 8` on 40 clips, two test sets
 of other subjects and rooms: detection 49.5 % / 60.5 % -> 55.3 % / 54.8 %, false alarms 2.53 /
 4.32 -> 0.42 / 2.16 per minute).
+
+With ``ternary`` the codes are local ternary patterns (Tan and Triggs, 2010): a neighbour sets
+a bit of the upper code when it is at least ``ternary`` grey levels brighter than the centre,
+of the lower code when that much darker, and neither within it, so the sensor noise of a dim
+camera no longer flips bits on the flat parts of the hand. Measured (issue 5, `train-gestures
+--ternary 3` on 40 clips, five held-out sets of other seeds, 601 segments in 25.6 minutes,
+pooled): at the threshold cross-validation picks, as LBP (67.5 % against 67.0 % of the
+gestures, 8.1 against 7.8 false alarms per minute); at stricter "none" thresholds more
+detections for the same false alarms (at threshold 1: 49.7 % with 1.76 per minute against
+LBP's 39.2 % with 1.53; at 0.875, 54.9 % / 2.70 against 47.1 % / 2.31).
 """
 from __future__ import annotations
 
@@ -64,6 +74,12 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
     hog_cell : int, default=0
         Side (pixels) of the cells of the HOG appended to the LBP histograms (9 unsigned
         orientation bins, 2 x 2-cell blocks, L2-Hys normalised); 0: LBP only (the paper's).
+    ternary : float, default=0.0
+        Local ternary patterns (Tan and Triggs, 2010) with this threshold (grey levels): each
+        pixel gets two codes, one with a bit for each neighbour >= centre + ternary, one for
+        each neighbour <= centre - ternary, histogrammed apart (twice the features); a neighbour
+        within the threshold of the centre sets neither bit, so sensor noise smaller than it
+        changes no code. 0: LBP (the paper's). Needs ``P`` <= 16.
 
     Attributes
     ----------
@@ -81,7 +97,7 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
     """
 
     def __init__(self, P=8, R=1.0, method="nri_uniform", grid=(4, 4), window_shape=None,
-                 mask_zero=True, hog_cell=0):
+                 mask_zero=True, hog_cell=0, ternary=0.0):
         self.P = P
         self.R = R
         self.method = method
@@ -89,6 +105,7 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
         self.window_shape = window_shape
         self.mask_zero = mask_zero
         self.hog_cell = hog_cell
+        self.ternary = ternary
 
     def _validate_params(self):
         if isinstance(self.P, bool) or not isinstance(self.P, (int, np.integer)) or self.P < 1:
@@ -109,6 +126,16 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
         if isinstance(c, bool) or not isinstance(c, (int, np.integer)) or c < 0:
             raise ValueError(
                 f"The 'hog_cell' parameter of LBPTransformer must be an int >= 0 (0: no HOG). Got {c!r} instead."
+            )
+
+        t = self.ternary
+        if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) or not 0 <= t < 256:
+            raise ValueError(
+                f"The 'ternary' parameter of LBPTransformer must be a number in [0, 256) (0: LBP). Got {t!r} instead."
+            )
+        if t and self.P > _lbp.MAX_P:
+            raise ValueError(
+                f"LBPTransformer: ternary patterns need P <= {_lbp.MAX_P} neighbours. Got P={self.P}."
             )
 
     def _shape_for(self, n):
@@ -150,13 +177,15 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
         self._offset = self._cell * self._bins
         # The compiled LBP (`_lbp`, scikit-image's codes) with its tables for this window shape.
         self._hist = np.empty(self._n_cells * self._bins)
-        self._area_per_bin = np.repeat(self._area, self._bins)
+        lower = 1 if self.ternary else 0
+        self._hist_lo = np.empty(lower * self._hist.size)
+        self._area_per_bin = np.tile(np.repeat(self._area, self._bins), 1 + lower)
         self._lbp = None
         if int(self.P) <= _lbp.MAX_P:
             rows_, drs, cols_, dcs, pad = _lbp.neighbour_tables((h, w), int(self.P), float(self.R))
             self._lbp = (np.zeros((h + 2 * pad, w + 2 * pad)), rows_, drs, cols_, dcs, pad,
                          _lbp.code_table(int(self.P), self.method), self._offset.astype(np.int64),
-                         np.empty(h * w, np.int64))
+                         np.empty(h * w, np.int64), np.empty(lower * h * w, np.int64))
             self._describe_lbp(np.ones((h, w), np.uint8))  # compiled (or loaded) now, not mid-stream
         self._hog = None
         c = int(self.hog_cell)
@@ -174,7 +203,7 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
     @property
     def n_output_features(self) -> int:
         check_is_fitted(self, "window_shape_")
-        n = self._n_cells * self._bins
+        n = self._n_cells * self._bins * (2 if self.ternary else 1)
         if self._hog is not None:
             ny, nx, _ = self._hog
             n += (ny - 1) * (nx - 1) * 4 * _HOG_BINS
@@ -201,7 +230,8 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
         return blocks.ravel()
 
     def _describe_lbp(self, window: np.ndarray) -> np.ndarray:
-        """The per-cell LBP code counts of one window of ``window_shape_`` (a fresh array)."""
+        """The per-cell LBP code counts of one window of ``window_shape_`` (a fresh array; with
+        ``ternary``, the upper codes' counts, then the lower codes')."""
         hist = self._hist
         if self._lbp is None:  # more neighbours than the compiled path takes: scikit-image itself
             from skimage.feature import local_binary_pattern
@@ -211,9 +241,12 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
             if self.mask_zero:
                 idx = idx[window.ravel() != 0]
             return np.bincount(idx, minlength=hist.size).astype(np.float64)
-        padded, rows, drs, cols, dcs, pad, table, offset, bits = self._lbp
+        padded, rows, drs, cols, dcs, pad, table, offset, bits, bits_lo = self._lbp
         _lbp.lbp_histograms(window, padded, rows, drs, cols, dcs, pad, table, offset,
-                            bool(self.mask_zero), bits, hist)
+                            bool(self.mask_zero), bits, hist, float(self.ternary), bits_lo,
+                            self._hist_lo)
+        if self.ternary:
+            return np.concatenate([hist, self._hist_lo])
         return hist.copy()
 
     def describe(self, window: np.ndarray) -> np.ndarray:
@@ -254,7 +287,7 @@ class LBPTransformer(TransformerMixin, BaseEstimator):
         # The compiled path's scratch buffers are rebuilt on unpickling, not carried: an
         # unpickled copy (from a read-only memmap, say) must own writable ones.
         state = dict(super().__getstate__())  # a copy: object's is the live __dict__
-        for name in ("_lbp", "_hist"):
+        for name in ("_lbp", "_hist", "_hist_lo"):
             state.pop(name, None)
         return state
 

@@ -31,7 +31,7 @@ __all__ = ["GestureModel", "save_model", "load_model", "MODEL_FORMAT", "MODEL_VE
 MODEL_FORMAT = "handcoach-gesture-model"
 MODEL_VERSION = 1
 
-_DESCRIPTOR_PARAMS = ("P", "R", "method", "grid", "mask_zero", "hog_cell")
+_DESCRIPTOR_PARAMS = ("P", "R", "method", "grid", "mask_zero", "hog_cell", "ternary")
 _CLASSIFIER_PARAMS = ("C", "threshold", "none_label", "class_weight", "max_iter")
 
 
@@ -146,7 +146,8 @@ def load_model(path) -> GestureModel:
         dp = dict(header["descriptor"])
         window_shape = tuple(int(v) for v in dp.pop("window_shape"))
         dp["grid"] = tuple(dp["grid"])
-        dp.setdefault("hog_cell", 0)  # models written before the setting: LBP only
+        dp.setdefault("hog_cell", 0)  # models written before the settings: LBP only
+        dp.setdefault("ternary", 0.0)
         descriptor = LBPTransformer(**dp, window_shape=window_shape)
         descriptor._validate_params()
         descriptor.window_shape_ = window_shape

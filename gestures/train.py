@@ -66,7 +66,7 @@ class TrainConfig:
     fewer false alarms) or "frames" (the frames' balanced accuracy — a higher detection rate
     with many more false alarms)."""
     lbp: dict = field(default_factory=dict)
-    """Keyword parameters of `LBPTransformer` (P, R, method, grid, hog_cell). ``{"hog_cell": 8}``
+    """Keyword parameters of `LBPTransformer` (P, R, method, grid, hog_cell, ternary). ``{"hog_cell": 8}``
     appends HOG to the LBP histograms: on held-out renders as many detections with a third of
     the false alarms, but through the camera channel, at the "none" threshold the
     cross-validation picks, fewer of the posed corrections read (issue 5) — so not the default."""

@@ -17,6 +17,7 @@ example:
   handcoach render-clips train --clips 40 --seed 11 --no-hand 4
   handcoach train-gestures train -o model
   handcoach train-gestures train -o model_hog --hog-cell 8   # LBP + HOG
+  handcoach train-gestures train -o model_ltp --ternary 3    # local ternary patterns: less noise-bound
   handcoach train-gestures train -o model_fast --jitter 0    # no jittered windows: less training time
   handcoach train-gestures train -o model_steady --steady   # fewer false alarms, slower teaching by camera
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
@@ -48,6 +49,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hog-cell", type=int, default=0, metavar="PX",
                         help="append HOG of PX-pixel cells to the LBP histograms (8: fewer false "
                              "alarms on held-out renders; default 0, LBP only)")
+    parser.add_argument("--ternary", type=float, default=0.0, metavar="T",
+                        help="local ternary patterns instead of LBP: a neighbour counts as brighter "
+                             "(darker) only when it is at least T grey levels above (below) the centre "
+                             "(3: as LBP at the threshold cross-validation picks, more detections at "
+                             "a stricter one, see evaluate-gestures --threshold; default 0, the paper's LBP)")
     parser.add_argument("--jitter", type=int, default=2, metavar="N",
                         help="extra hand windows per annotated frame at the box shifted and scaled a "
                              "little, as a tracker's box is (default 2; 0: the annotated box only)")
@@ -78,12 +84,15 @@ def run(args) -> int:
         recognizer = replace(recognizer, decoder={**recognizer.decoder, "k": args.k})
     if args.hog_cell < 0:
         raise ValueError(f"--hog-cell must be >= 0 (0: LBP only). Got {args.hog_cell} instead.")
+    if not 0 <= args.ternary < 256:
+        raise ValueError(f"--ternary must be in [0, 256) grey levels (0: LBP). Got {args.ternary} instead.")
     if args.jitter < 0:
         raise ValueError(f"--jitter must be >= 0 (0: the annotated box only). Got {args.jitter} instead.")
     config = TrainConfig(recognizer=recognizer, n_splits=max(2, args.folds), frame_step=args.frame_step,
                          threshold_grid=threshold_grid,
                          seed=args.seed, select=args.select, jitter=args.jitter,
-                         lbp={"hog_cell": args.hog_cell} if args.hog_cell else {})
+                         lbp={**({"hog_cell": args.hog_cell} if args.hog_cell else {}),
+                              **({"ternary": args.ternary} if args.ternary else {})})
     model = train_model(clips, config, progress=not args.quiet)
     counts = model.info.get("clip_windows", [])
     k = 0

@@ -100,3 +100,23 @@ def test_save_model_needs_a_threshold_and_a_new_file(synth_clips, synth_model, t
                  "--threshold", "1", "--save-model", str(model)]) == 2
     assert "is MODEL itself" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_train_gestures_ternary_writes_a_model_of_ternary_patterns(synth_clips, tmp_path, capsys):
+    from handcoach.gestures import load_model
+
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet",
+                 "--ternary", "3"]) == 0
+    m = load_model(model)
+    assert m.descriptor.ternary == 3.0
+    assert m.classifier.coef_.shape[1] == m.descriptor.n_output_features  # upper and lower codes
+    report = tmp_path / "report"
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(report), "--quiet"]) == 0
+
+
+def test_a_ternary_threshold_out_of_range_is_a_one_line_error(synth_clips, tmp_path, capsys):
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--ternary", "-2"]) == 2
+    err = capsys.readouterr().err
+    assert "--ternary must be in [0, 256)" in err and "Got -2" in err
+    assert not (tmp_path / "m").exists()

@@ -102,3 +102,35 @@ def test_hog_cell_is_checked():
         LBPTransformer(hog_cell=-1).fit(X)
     with pytest.raises(ValueError, match="hog_cell=32 leaves fewer than 2 x 2 cells in a 48x48 window"):
         LBPTransformer(hog_cell=32).fit(X)
+
+
+def test_ternary_patterns_ignore_noise_below_their_threshold():
+    rng = np.random.default_rng(3)
+    img = np.full((24, 24), 120, np.uint8)
+    img[:, 12:] = 180  # a step edge on a flat window
+    noisy = (img.astype(int) + rng.integers(-2, 3, img.shape)).astype(np.uint8)  # |noise| <= 2
+    X = np.stack([img, noisy]).reshape(2, -1)
+    ltp = LBPTransformer(grid=(2, 2), ternary=5).fit(X).transform(X)
+    lbp = LBPTransformer(grid=(2, 2)).fit(X).transform(X)
+    np.testing.assert_array_equal(ltp[0], ltp[1])
+    assert not np.array_equal(lbp[0], lbp[1])  # the noise flips LBP bits on the flat parts
+
+
+def test_ternary_patterns_count_upper_and_lower_codes_apart():
+    X = np.random.default_rng(4).integers(1, 256, (2, 32 * 32))
+    t = LBPTransformer(grid=(2, 2), ternary=4).fit(X)
+    f = t.transform(X)
+    n = LBPTransformer(grid=(2, 2)).fit(X).n_output_features
+    assert f.shape == (2, 2 * n) == (2, t.n_output_features)
+    # every unmasked pixel has one upper and one lower code: each half holds the same mass
+    # (a cell's squared features sum to its share of unmasked pixels)
+    up, lo = (f[:, :n] ** 2).sum(axis=1), (f[:, n:] ** 2).sum(axis=1)
+    np.testing.assert_allclose(up, lo)
+    np.testing.assert_allclose(up, 4.0)
+
+
+def test_ternary_threshold_is_checked():
+    with pytest.raises(ValueError, match="'ternary' parameter of LBPTransformer"):
+        LBPTransformer(ternary=-1).fit(np.zeros((1, 16)))
+    with pytest.raises(ValueError, match="ternary patterns need P <= 16"):
+        LBPTransformer(P=20, ternary=3).fit(np.zeros((1, 16)))

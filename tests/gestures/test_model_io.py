@@ -117,28 +117,30 @@ def test_a_steady_model_decodes_at_its_own_threshold_and_the_default_frame_by_fr
     assert dec.threshold == pytest.approx(float(synth_model.classifier.threshold))
 
 
-def test_a_model_with_hog_reloads_identically_and_one_saved_before_the_setting_reads_lbp_only(
-        synth_model, tmp_path):
+@pytest.mark.parametrize("setting, value, before", [("hog_cell", 8, 0), ("ternary", 3.0, 0.0)])
+def test_a_model_with_a_descriptor_setting_reloads_identically_and_one_saved_before_it_reads_lbp_only(
+        synth_model, tmp_path, setting, value, before):
     import copy
     import dataclasses
 
     from handcoach.gestures import LBPTransformer
 
-    assert synth_model.descriptor.hog_cell == 0  # train_model's default: LBP only
+    assert getattr(synth_model.descriptor, setting) == before  # train_model's default: LBP only
     side = synth_model.config.window_side
-    hog = LBPTransformer(window_shape=(side, side), hog_cell=8).fit(np.zeros((1, side * side), np.uint8))
+    desc = LBPTransformer(window_shape=(side, side), **{setting: value}).fit(np.zeros((1, side * side), np.uint8))
     clf = copy.deepcopy(synth_model.classifier)
-    extra = hog.n_output_features - clf.coef_.shape[1]
+    extra = desc.n_output_features - clf.coef_.shape[1]
     clf.coef_ = np.hstack([clf.coef_, np.random.default_rng(0).normal(size=(len(clf.coef_), extra))])
     clf._prepare()
-    path = save_model(dataclasses.replace(synth_model, descriptor=hog, classifier=clf), tmp_path / "hog")
+    path = save_model(dataclasses.replace(synth_model, descriptor=desc, classifier=clf), tmp_path / setting)
     m = load_model(path)
-    assert m.descriptor.hog_cell == 8 and m.descriptor.n_output_features == hog.n_output_features
+    assert getattr(m.descriptor, setting) == value
+    assert m.descriptor.n_output_features == desc.n_output_features
     w = np.random.default_rng(1).integers(0, 256, (side, side)).astype(np.uint8)
-    np.testing.assert_array_equal(m.descriptor.describe(w), hog.describe(w))
+    np.testing.assert_array_equal(m.descriptor.describe(w), desc.describe(w))
 
     path = save_model(synth_model, tmp_path / "old")
-    _drop_header_field(path, "descriptor", "hog_cell")
+    _drop_header_field(path, "descriptor", setting)
     old = load_model(path)
-    assert old.descriptor.hog_cell == 0
+    assert getattr(old.descriptor, setting) == before
     assert old.descriptor.n_output_features == synth_model.classifier.coef_.shape[1]
