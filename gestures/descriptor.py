@@ -22,9 +22,9 @@ of the lower code when that much darker, and neither within it, so the sensor no
 camera no longer flips bits on the flat parts of the hand. Measured (issue 5, `train-gestures
 --ternary 3` on 40 clips, five held-out sets of other seeds, 601 segments in 25.6 minutes,
 pooled): at the threshold cross-validation picks, as LBP (67.5 % against 67.0 % of the
-gestures, 8.1 against 7.8 false alarms per minute); at stricter "none" thresholds more
-detections for the same false alarms (at threshold 1: 49.7 % with 1.76 per minute against
-LBP's 39.2 % with 1.53; at 0.875, 54.9 % / 2.70 against 47.1 % / 2.31).
+gestures, 8.1 against 7.8 false alarms per minute); at stricter "none" thresholds 2-8 points
+more at equal false alarms between 0.5 and 4 per minute (at threshold 1: 49.7 % with 1.76 per
+minute, where LBP's curve, interpolated, gives 41.5 %; LBP at 1: 39.2 % with 1.53).
 """
 from __future__ import annotations
 
