@@ -92,6 +92,25 @@ class Straightforward:
         self.P, self.R, self.method = model.descriptor.P, model.descriptor.R, model.descriptor.method
         self.side = model.descriptor.window_shape_[0]
         self.hog_cell = int(getattr(model.descriptor, "hog_cell", 0))
+        self.ternary = float(getattr(model.descriptor, "ternary", 0.0))
+        if self.ternary:
+            from handcoach.gestures._lbp import code_table
+
+            self.table = code_table(self.P, self.method)
+
+    def _ternary_codes(self, win):
+        """Upper and lower local ternary codes, each neighbour sampled with cv2.remap."""
+        img = win.astype(np.float32)
+        yy, xx = np.mgrid[0:self.side, 0:self.side].astype(np.float32)
+        up = np.zeros(img.shape, np.int64)
+        lo = np.zeros(img.shape, np.int64)
+        for i in range(self.P):
+            a = 2 * np.pi * i / self.P
+            nb = cv2.remap(img, xx + np.float32(self.R * np.cos(a)), yy - np.float32(self.R * np.sin(a)),
+                           cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+            up |= (nb - img >= self.ternary).astype(np.int64) << i
+            lo |= (img - nb >= self.ternary).astype(np.int64) << i
+        return [self.table[up], self.table[lo]]
 
     def __call__(self, frame):
         from skimage.feature import local_binary_pattern
@@ -119,17 +138,21 @@ class Straightforward:
             win = cv2.resize(grey, (self.side, self.side))
             m = cv2.resize(mask, (self.side, self.side))
             win[m == 0] = 0
-            codes = local_binary_pattern(win, self.P, self.R, self.method)
+            if self.ternary:
+                all_codes = self._ternary_codes(win)
+            else:
+                all_codes = [local_binary_pattern(win, self.P, self.R, self.method)]
             feats = []
             rows, cols = self.grid
-            nb = int(codes.max()) + 1 if self.method == "default" else (
+            nb = 2 ** self.P if self.method == "default" else (
                 self.P + 2 if self.method == "uniform" else self.P * (self.P - 1) + 3)
-            for r in range(rows):
-                for c in range(cols):
-                    ys = slice(r * self.side // rows, (r + 1) * self.side // rows)
-                    xs = slice(c * self.side // cols, (c + 1) * self.side // cols)
-                    h_, _ = np.histogram(codes[ys, xs], bins=nb, range=(0, nb))
-                    feats.append(np.sqrt(h_ / h_.size))
+            for codes in all_codes:
+                for r in range(rows):
+                    for c in range(cols):
+                        ys = slice(r * self.side // rows, (r + 1) * self.side // rows)
+                        xs = slice(c * self.side // cols, (c + 1) * self.side // cols)
+                        h_, _ = np.histogram(codes[ys, xs], bins=nb, range=(0, nb))
+                        feats.append(np.sqrt(h_ / h_.size))
             if self.hog_cell:
                 from skimage.feature import hog
 
