@@ -55,10 +55,10 @@ def run(args) -> int:
             raise ValueError(f"--save-model {args.save_model}: is MODEL itself; give a new file, MODEL is kept.")
         if args.save_model.is_dir():
             raise ValueError(f"--save-model {args.save_model}: is a folder; give the path of the model file to write.")
+    if args.threshold is not None and not math.isfinite(args.threshold):
+        raise ValueError(f"--threshold must be a finite number. Got {args.threshold} instead.")
     model = load_model(args.model)
     if args.threshold is not None:
-        if not math.isfinite(args.threshold):
-            raise ValueError(f"--threshold must be a finite number. Got {args.threshold} instead.")
         own = float(model.classifier.threshold)
         print(f"running at the 'none' threshold {args.threshold:g} (the model's: {own:g})")
         model.classifier.threshold = float(args.threshold)

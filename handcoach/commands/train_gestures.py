@@ -88,11 +88,14 @@ def run(args) -> int:
         raise ValueError(f"--ternary must be in [0, 256) grey levels (0: LBP). Got {args.ternary} instead.")
     if args.jitter < 0:
         raise ValueError(f"--jitter must be >= 0 (0: the annotated box only). Got {args.jitter} instead.")
+    lbp = {}  # the descriptor's defaults unless asked: the paper's LBP
+    if args.hog_cell:
+        lbp["hog_cell"] = args.hog_cell
+    if args.ternary:
+        lbp["ternary"] = args.ternary
     config = TrainConfig(recognizer=recognizer, n_splits=max(2, args.folds), frame_step=args.frame_step,
                          threshold_grid=threshold_grid,
-                         seed=args.seed, select=args.select, jitter=args.jitter,
-                         lbp={**({"hog_cell": args.hog_cell} if args.hog_cell else {}),
-                              **({"ternary": args.ternary} if args.ternary else {})})
+                         seed=args.seed, select=args.select, jitter=args.jitter, lbp=lbp)
     model = train_model(clips, config, progress=not args.quiet)
     counts = model.info.get("clip_windows", [])
     k = 0
