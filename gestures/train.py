@@ -99,9 +99,8 @@ def _near_segment_edge(i, segments, margin_frames):
     return any(s.start - margin_frames <= i < s.end + margin_frames for s in segments)
 
 
-def collect_windows(clips, config: TrainConfig | None = None, progress=None, n_jobs=1):
-    """Run `HandFinder` over ``clips`` and cut labelled windows (``n_jobs`` clips at a time;
-    -1: one per core; the same windows whatever it is).
+def collect_windows(clips, config: TrainConfig | None = None, progress=None):
+    """Run `HandFinder` over ``clips`` and cut labelled windows.
 
     Returns
     -------
@@ -109,111 +108,81 @@ def collect_windows(clips, config: TrainConfig | None = None, progress=None, n_j
     labels : (n,) str — a gesture or "none"
     groups : (n,) int — index of the clip each window came from
     """
-    c = _collect(clips, config if config is not None else TrainConfig(), progress, n_jobs)
+    c = _collect(clips, config if config is not None else TrainConfig(), progress)
     fit = c["labels"] != ""
     return c["windows"][fit], c["labels"][fit], c["groups"][fit]
 
 
-def _collect(clips, config, progress=None, n_jobs=1):
+def _collect(clips, config, progress=None):
     """`collect_windows` plus, for replaying the recogniser in cross-validation, every
     track's window on every sampled frame: ``labels`` "" marks a window that is not a training
     example (a track near a segment's edge, or only partly on the hand); ``frames`` is the
-    frame index and ``tracks`` the track id (-1: not a track's window).
+    frame index and ``tracks`` the track id (-1: not a track's window)."""
+    rng = np.random.default_rng(config.seed)
+    wins, labels, groups, frames, tracks = [], [], [], [], []
+    for ci, clip in enumerate(clips):
+        ann = clip.annotation
+        segments = ann.segments if ann is not None else ()
+        boxes = {b.frame: b.as_xywh() for b in (ann.boxes if ann is not None else ())}
+        margin = int(round(config.edge_margin_s * clip.fps))
+        finder = HandFinder(config.recognizer)
+        w, h = clip.frame_size
+        random_frames = set()
+        if not segments and config.random_none_per_clip:
+            k = min(config.random_none_per_clip, clip.n_frames)
+            random_frames = set(rng.choice(clip.n_frames, size=k, replace=False).tolist())
+            random_frames = {f - f % config.frame_step for f in random_frames}
 
-    Each clip is cut on its own (its own `HandFinder`, random draws seeded by ``config.seed``
-    and the clip's index), so ``n_jobs`` processes give the same windows as one."""
-    clips = list(clips)
-    if _effective_jobs(n_jobs, len(clips)) == 1:
-        parts = [_collect_clip(ci, clip, config, progress) for ci, clip in enumerate(clips)]
-    else:
-        from joblib import Parallel, delayed
+        def add(win, label, tid=-1):
+            if win is not None:
+                wins.append(win.copy())
+                labels.append(label)
+                groups.append(ci)
+                frames.append(i)
+                tracks.append(tid)
 
-        run = Parallel(n_jobs=_effective_jobs(n_jobs, len(clips)), return_as="generator")
-        parts = []
-        for ci, part in enumerate(run(delayed(_collect_clip)(ci, clip, config) for ci, clip in enumerate(clips))):
-            parts.append(part)
+        for i, t, frame in clip.frames():
+            obs = finder(frame, t)
             if progress is not None:
-                progress.update(clips[ci].n_frames)
-    parts = [p for p in parts if len(p["labels"])]
-    if not parts:
+                progress.update(1)
+            gesture = ann.gesture_at(i) if ann is not None else None
+            box = boxes.get(i) if gesture is not None else None
+            if gesture is not None:
+                # the recogniser teaches its skin colour model the tracks that read a gesture;
+                # here, the tracks on the hand (as the recogniser would, were it right)
+                for _, tbox, _ in obs.tracks:
+                    if (box is None and len(obs.tracks) == 1) or box_iou(tbox, box) >= config.min_overlap:
+                        finder.learn_skin(tbox)
+            if i % config.frame_step:
+                continue
+            if gesture is not None:
+                if box is not None:
+                    add(finder.window(box, restrict=False), gesture)
+                    bx, by, bw, bh = box
+                    for _ in range(config.jitter):
+                        dx, dy = rng.uniform(-0.1, 0.1, 2)
+                        sw, sh = np.exp(rng.uniform(-0.15, 0.15, 2))
+                        jw, jh = bw * sw, bh * sh
+                        jx = bx + bw / 2 + dx * bw - jw / 2
+                        jy = by + bh / 2 + dy * bh - jh / 2
+                        add(finder.window((jx, jy, jw, jh)), gesture)
+                for tid, tbox, win in obs.tracks:
+                    iou = 1.0 if box is None and len(obs.tracks) == 1 else box_iou(tbox, box)
+                    # another mover, away from the hand, is "none"; a box partly on it is neither
+                    add(win, gesture if iou >= config.min_overlap else NONE if iou == 0.0 else "", tid)
+            else:
+                near = _near_segment_edge(i, segments, margin)
+                for tid, _, win in obs.tracks:
+                    add(win, "" if near else NONE, tid)
+            if i in random_frames:
+                side = float(rng.uniform(0.15, 0.5) * min(w, h))
+                x, y = rng.uniform(0, w - side), rng.uniform(0, h - side)
+                add(finder.window((x, y, side, side), restrict=False), NONE)
+    if not wins:
         return {"windows": np.zeros((0, 1, 1), np.uint8), "labels": np.zeros(0, "<U10"),
                 "groups": np.zeros(0, int), "frames": np.zeros(0, int), "tracks": np.zeros(0, int)}
-    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-
-
-def _effective_jobs(n_jobs, n_tasks):
-    """Processes to use for ``n_tasks`` tasks: ``n_jobs`` as joblib counts them (-1: every core)."""
-    if isinstance(n_jobs, bool) or not isinstance(n_jobs, (int, np.integer)) or n_jobs == 0 or n_jobs < -1:
-        raise ValueError(f"n_jobs must be a positive int or -1 (every core). Got {n_jobs!r} instead.")
-    from joblib import effective_n_jobs
-
-    return max(1, min(effective_n_jobs(int(n_jobs)), n_tasks))
-
-
-def _collect_clip(ci, clip, config, progress=None):
-    """The windows of one clip (see `_collect`); ``groups`` is ``ci``."""
-    rng = np.random.default_rng([config.seed, ci])
-    wins, labels, frames, tracks = [], [], [], []
-    ann = clip.annotation
-    segments = ann.segments if ann is not None else ()
-    boxes = {b.frame: b.as_xywh() for b in (ann.boxes if ann is not None else ())}
-    margin = int(round(config.edge_margin_s * clip.fps))
-    finder = HandFinder(config.recognizer)
-    w, h = clip.frame_size
-    random_frames = set()
-    if not segments and config.random_none_per_clip:
-        k = min(config.random_none_per_clip, clip.n_frames)
-        random_frames = set(rng.choice(clip.n_frames, size=k, replace=False).tolist())
-        random_frames = {f - f % config.frame_step for f in random_frames}
-
-    def add(win, label, tid=-1):
-        if win is not None:
-            wins.append(win.copy())
-            labels.append(label)
-            frames.append(i)
-            tracks.append(tid)
-
-    for i, t, frame in clip.frames():
-        obs = finder(frame, t)
-        if progress is not None:
-            progress.update(1)
-        gesture = ann.gesture_at(i) if ann is not None else None
-        box = boxes.get(i) if gesture is not None else None
-        if gesture is not None:
-            # the recogniser teaches its skin colour model the tracks that read a gesture;
-            # here, the tracks on the hand (as the recogniser would, were it right)
-            for _, tbox, _ in obs.tracks:
-                if (box is None and len(obs.tracks) == 1) or box_iou(tbox, box) >= config.min_overlap:
-                    finder.learn_skin(tbox)
-        if i % config.frame_step:
-            continue
-        if gesture is not None:
-            if box is not None:
-                add(finder.window(box, restrict=False), gesture)
-                bx, by, bw, bh = box
-                for _ in range(config.jitter):
-                    dx, dy = rng.uniform(-0.1, 0.1, 2)
-                    sw, sh = np.exp(rng.uniform(-0.15, 0.15, 2))
-                    jw, jh = bw * sw, bh * sh
-                    jx = bx + bw / 2 + dx * bw - jw / 2
-                    jy = by + bh / 2 + dy * bh - jh / 2
-                    add(finder.window((jx, jy, jw, jh)), gesture)
-            for tid, tbox, win in obs.tracks:
-                iou = 1.0 if box is None and len(obs.tracks) == 1 else box_iou(tbox, box)
-                # another mover, away from the hand, is "none"; a box partly on it is neither
-                add(win, gesture if iou >= config.min_overlap else NONE if iou == 0.0 else "", tid)
-        else:
-            near = _near_segment_edge(i, segments, margin)
-            for tid, _, win in obs.tracks:
-                add(win, "" if near else NONE, tid)
-        if i in random_frames:
-            side = float(rng.uniform(0.15, 0.5) * min(w, h))
-            x, y = rng.uniform(0, w - side), rng.uniform(0, h - side)
-            add(finder.window((x, y, side, side), restrict=False), NONE)
-    side = config.recognizer.window_side
-    return {"windows": np.stack(wins) if wins else np.zeros((0, side, side), np.uint8),
-            "labels": np.asarray(labels, dtype=str), "groups": np.full(len(labels), ci, dtype=int),
-            "frames": np.asarray(frames, dtype=int), "tracks": np.asarray(tracks, dtype=int)}
+    return {"windows": np.stack(wins), "labels": np.asarray(labels), "groups": np.asarray(groups),
+            "frames": np.asarray(frames), "tracks": np.asarray(tracks)}
 
 
 def replay_events(clips, decisions, gestures, threshold, collected, config):
@@ -260,8 +229,7 @@ def replay_events(clips, decisions, gestures, threshold, collected, config):
     return hits, n_segments, n_false, minutes
 
 
-def train_model(clips, config: TrainConfig | None = None, progress: bool = True, log=print,
-                n_jobs=1) -> GestureModel:
+def train_model(clips, config: TrainConfig | None = None, progress: bool = True, log=print) -> GestureModel:
     """Train the five SVMs on ``clips`` (list of `handcoach.datasets.Clip`).
 
     Parameters
@@ -273,9 +241,6 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         Show tqdm bars (window collection, cross-validation).
     log : callable
         Where the CV table and the summary are printed.
-    n_jobs : int
-        Processes for the window collection (clips) and the cross-validation's fits; -1: one
-        per core. The model is the same whatever it is.
 
     Raises
     ------
@@ -288,10 +253,9 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     clips = list(clips)
     if len(clips) < 2:
         raise ValueError(f"train_model needs at least 2 clips for cross-validation grouped by clip. Got {len(clips)}.")
-    _effective_jobs(n_jobs, 1)  # a bad n_jobs fails before any work
     total = sum(c.n_frames for c in clips)
     with tqdm(total=total, desc="windows", unit="frame", disable=not progress) as bar:
-        collected = _collect(clips, config, progress=bar, n_jobs=n_jobs)
+        collected = _collect(clips, config, progress=bar)
     labels, groups_all = collected["labels"], collected["groups"]
     fit = labels != ""
     y, groups = labels[fit], groups_all[fit]
@@ -318,24 +282,15 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     if cv:
         with tqdm(total=len(config.C_grid) * len(cv), desc="cross-validation", unit="fit",
                   disable=not progress) as bar:
-            tasks = [(C, train[fit[train]], test) for C in config.C_grid for train, test in cv]
-            jobs = _effective_jobs(n_jobs, len(tasks))
-            if jobs == 1:
-                fitted = (_fit_fold(X_all, labels, C, train, test, config.seed) for C, train, test in tasks)
-            else:
-                from joblib import Parallel, delayed
-
-                fitted = Parallel(n_jobs=jobs, return_as="generator")(
-                    delayed(_fit_fold)(X_all, labels, C, train, test, config.seed) for C, train, test in tasks)
-            scored = []
-            for task, (gestures, s) in zip(tasks, fitted):
-                scored.append((task, gestures, s))
-                bar.update(1)
             for C in config.C_grid:
                 decisions = np.full((len(labels), len(present)), np.nan)
-                for (c, _, test), gestures, s in scored:
-                    if c == C:
-                        decisions[np.ix_(test, [present.index(g) for g in gestures])] = s
+                for train, test in cv:
+                    train = train[fit[train]]
+                    clf = GestureSVMs(C=C, random_state=config.seed).fit(X_all[train], labels[train])
+                    s = clf.scores(X_all[test])
+                    cols = [present.index(str(g)) for g in clf.gestures_]
+                    decisions[np.ix_(test, cols)] = s
+                    bar.update(1)
                 decisions = np.nan_to_num(decisions, nan=-np.inf)
                 for thr in config.threshold_grid:
                     best = decisions[fit].argmax(axis=1)
@@ -350,6 +305,7 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
                         r.update(detection_rate=recall, false_alarms_per_min=n_false / max(minutes, 1e-9),
                                  event_f1=2 * precision * recall / max(precision + recall, 1e-9))
                     results.append(r)
+                bar.set_postfix(C=C)
         log(f"cross-validation ({n_splits} folds grouped by clip): balanced accuracy over gestures + none"
             + ("; the decoder replayed on the held-out clips' tracks: detection rate, false alarms per "
                "minute, F1 of events (detected segments vs false alarms)" if has_segments else ""))
@@ -377,12 +333,6 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         "train_config": _config_dict(config),
     }
     return GestureModel(config.recognizer, descriptor, classifier, info)
-
-
-def _fit_fold(X, labels, C, train, test, seed):
-    """One cross-validation fit: the gestures of SVMs trained on ``train`` and their scores on ``test``."""
-    clf = GestureSVMs(C=C, random_state=seed).fit(X[train], labels[train])
-    return [str(g) for g in clf.gestures_], clf.scores(X[test])
 
 
 def _config_dict(config):

@@ -21,7 +21,6 @@ example:
   handcoach train-gestures train -o model_fast --jitter 0    # no jittered windows: less training time
   handcoach train-gestures train -o model_steady --steady   # fewer false alarms, slower teaching by camera
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
-  handcoach train-gestures train -o model --jobs -1     # every core: the same model, sooner
   handcoach evaluate-gestures model other_clips --report report
 """
 
@@ -58,9 +57,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jitter", type=int, default=2, metavar="N",
                         help="extra hand windows per annotated frame at the box shifted and scaled a "
                              "little, as a tracker's box is (default 2; 0: the annotated box only)")
-    parser.add_argument("--jobs", type=int, default=1, metavar="N",
-                        help="processes that cut the clips' windows and run the cross-validation's fits "
-                             "(default 1; -1: one per core); the model is the same whatever N is")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random 'none' and jittered windows and solvers")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
@@ -92,8 +88,6 @@ def run(args) -> int:
         raise ValueError(f"--ternary must be in [0, 256) grey levels (0: LBP). Got {args.ternary} instead.")
     if args.jitter < 0:
         raise ValueError(f"--jitter must be >= 0 (0: the annotated box only). Got {args.jitter} instead.")
-    if args.jobs == 0 or args.jobs < -1:
-        raise ValueError(f"--jobs must be >= 1, or -1 for one process per core. Got {args.jobs} instead.")
     lbp = {}  # the descriptor's defaults unless asked: the paper's LBP
     if args.hog_cell:
         lbp["hog_cell"] = args.hog_cell
@@ -102,7 +96,7 @@ def run(args) -> int:
     config = TrainConfig(recognizer=recognizer, n_splits=max(2, args.folds), frame_step=args.frame_step,
                          threshold_grid=threshold_grid,
                          seed=args.seed, select=args.select, jitter=args.jitter, lbp=lbp)
-    model = train_model(clips, config, progress=not args.quiet, n_jobs=args.jobs)
+    model = train_model(clips, config, progress=not args.quiet)
     counts = model.info.get("clip_windows", [])
     k = 0
     for folder, cs in per_folder:

@@ -41,19 +41,3 @@ def test_jitter_adds_that_many_hand_windows_per_annotated_frame(synth_clips):
     assert int(np.sum(more[1] == "none")) == int(np.sum(base[1] == "none"))
     with pytest.raises(ValueError, match="'jitter' field"):
         TrainConfig(jitter=-1)
-
-
-def test_two_processes_train_the_same_model_as_one(synth_clips, synth_model):
-    from handcoach.gestures import train_model
-
-    config = TrainConfig(C_grid=(0.1, 1.0), threshold_grid=(-0.25, 0.0), n_splits=2)
-    clips = list_clips(synth_clips)
-    lines = []
-    two = train_model(clips, config, progress=False, log=lines.append, n_jobs=2)
-    np.testing.assert_array_equal(two.classifier.coef_, synth_model.classifier.coef_)
-    np.testing.assert_array_equal(two.classifier.intercept_, synth_model.classifier.intercept_)
-    assert two.info["cv"] == synth_model.info["cv"] and two.info["clip_windows"] == synth_model.info["clip_windows"]
-    assert any(line.startswith("chosen:") for line in lines)
-    with pytest.raises(ValueError, match="n_jobs must be a positive int or -1"):
-        train_model(clips, config, progress=False, n_jobs=0)
-
