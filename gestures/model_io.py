@@ -157,6 +157,16 @@ def load_model(path) -> GestureModel:
         coef, intercept = arrays["coef"], arrays["intercept"]
         classes, gestures = arrays["classes"], arrays["gestures"]
     except (KeyError, TypeError, ValueError) as exc:
+        from handcoach._version import __version__
+
+        written = header.get("handcoach_version", "?")
+        if written != __version__:
+            # settings this version does not know: most likely a newer handcoach, not a bad file
+            raise ValueError(
+                f"{path}: a gesture model written by handcoach {written}, which this handcoach "
+                f"({__version__}) cannot read ({type(exc).__name__}: {exc}). Use the handcoach that "
+                f"wrote it, or retrain it with `handcoach train-gestures`."
+            ) from None
         raise ValueError(f"{path}: damaged gesture model ({type(exc).__name__}: {exc}).") from None
     n_feat = descriptor.n_output_features
     if (coef.ndim != 2 or coef.shape != (len(gestures), n_feat) or intercept.shape != (len(gestures),)

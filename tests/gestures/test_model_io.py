@@ -74,6 +74,35 @@ def test_damaged_weights_are_reported(synth_model, tmp_path):
         load_model(path)
 
 
+def _rewrite_header(path, edit):
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(arrays["header"].tobytes().decode("utf-8"))
+    edit(header)
+    arrays["header"] = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
+    with zipfile.ZipFile(path, "w") as zf:
+        for k, v in arrays.items():
+            with zf.open(k + ".npy", "w") as fh:
+                np.lib.format.write_array(fh, v)
+
+
+def test_a_model_from_a_newer_handcoach_is_named_as_such_not_as_damaged(synth_model, tmp_path):
+    path = save_model(synth_model, tmp_path / "model")
+
+    def newer(header):
+        header["handcoach_version"] = "99.0"
+        header["descriptor"]["future_setting"] = 1
+
+    _rewrite_header(path, newer)
+    with pytest.raises(ValueError, match=r"written by handcoach 99\.0, which this handcoach .* cannot read") as err:
+        load_model(path)
+    assert "future_setting" in str(err.value) and "damaged" not in str(err.value)
+    # the same unknown setting in a file of this very version: damaged
+    _rewrite_header(path, lambda h: h.update(handcoach_version=__import__("handcoach").__version__))
+    with pytest.raises(ValueError, match="damaged gesture model"):
+        load_model(path)
+
+
 def test_a_recogniser_takes_only_a_model():
     with pytest.raises(TypeError, match="GestureModel"):
         GestureRecognizer("model.npz")
