@@ -117,6 +117,12 @@ class MotionROI:
     max_candidates : int, default=5
         The largest blobs kept as hand candidates (``RoiResult.candidates``); the tracker
         follows each and the SVMs tell the hand from other movers.
+    gain : bool, default=False
+        Compensate a change of the room's light (a lamp switched, a cloud, a webcam's automatic
+        exposure): before differencing, the background is scaled by the median ratio of frame
+        to background (over every 4th pixel of every 4th row, so a hand is a minority of them).
+        Without it, a light level 10-30 % lower marks much of a bright room as moving until the
+        background has re-learnt it.
 
     Examples
     --------
@@ -129,7 +135,8 @@ class MotionROI:
     """
 
     def __init__(self, alpha=0.05, alpha_foreground=0.002, threshold=22.0, min_area=0.004,
-                 open_size=3, close_size=5, reset_fraction=0.6, arm_cut=True, arm_length=3.75, max_candidates=5):
+                 open_size=3, close_size=5, reset_fraction=0.6, arm_cut=True, arm_length=3.75, max_candidates=5,
+                 gain=False):
         _check_number(alpha, "alpha", "MotionROI", 0.0, 1.0)
         _check_number(alpha_foreground, "alpha_foreground", "MotionROI", 0.0, 1.0)
         _check_number(threshold, "threshold", "MotionROI", 0.0, 255.0)
@@ -148,6 +155,9 @@ class MotionROI:
         _check_number(max_candidates, "max_candidates", "MotionROI", 1, integer=True)
         self.max_candidates = max_candidates
         self.arm_length = arm_length
+        if not isinstance(gain, (bool, np.bool_)):
+            raise ValueError(f"The 'gain' parameter of MotionROI must be True or False. Got {gain!r} instead.")
+        self.gain = bool(gain)
         self._arm = ArmCut(length=arm_length) if arm_cut else None
         self._open = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_size, open_size))
         self._close = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_size, close_size))
@@ -171,7 +181,13 @@ class MotionROI:
             self._learn = np.empty((h, w), np.uint8)
             self.foreground = np.zeros((h, w), np.uint8)
             return RoiResult(None, self.foreground, 0, [])
-        diff = _channel_max(cv2.absdiff(frame, self._bg_u8))
+        ref = self._bg_u8
+        if self.gain:
+            # the room's light level relative to the background's (robust to a hand: the median)
+            ratio = float(np.median((frame[::4, ::4].astype(np.float32) + 1.0) / (self._bg[::4, ::4] + 1.0)))
+            if abs(ratio - 1.0) > 0.01:
+                ref = cv2.convertScaleAbs(self._bg, alpha=ratio)
+        diff = _channel_max(cv2.absdiff(frame, ref))
         _, raw = cv2.threshold(diff, self.threshold, 255, cv2.THRESH_BINARY)
         moving = cv2.countNonZero(raw)
         if moving > self.reset_fraction * h * w:

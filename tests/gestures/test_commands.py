@@ -115,6 +115,19 @@ def test_train_gestures_ternary_writes_a_model_of_ternary_patterns(synth_clips, 
     assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(report), "--quiet"]) == 0
 
 
+def test_train_gestures_light_gain_is_saved_in_the_model_and_used_by_its_recogniser(synth_clips, tmp_path):
+    from handcoach.gestures import GestureRecognizer, load_model
+
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet",
+                 "--light-gain"]) == 0
+    m = load_model(model)
+    assert m.config.motion == {"gain": True}
+    assert GestureRecognizer(m).finder.motion.gain is True
+    report = tmp_path / "report"
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(report), "--quiet"]) == 0
+
+
 def test_a_ternary_threshold_out_of_range_is_a_one_line_error(synth_clips, tmp_path, capsys):
     assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--ternary", "-2"]) == 2
     err = capsys.readouterr().err

@@ -23,6 +23,24 @@ def test_motion_roi_returns_the_box_of_the_largest_moving_blob():
     assert res.mask[60, 75] == 255 and res.mask[8, 8] == 0
 
 
+def test_with_gain_a_dimmed_room_is_not_motion_but_the_hand_in_it_is():
+    rng = np.random.default_rng(0)
+    room = rng.integers(60, 230, (120, 160, 3)).astype(np.uint8)  # a textured, bright room
+    dimmed = (room * 0.8).astype(np.uint8)                           # the light 20 % lower
+    dimmed[40:80, 60:90] = (80, 140, 200)                            # and a hand comes in
+    found = {}
+    for gain in (False, True):
+        roi = MotionROI(gain=gain)
+        for _ in range(3):
+            roi(room)
+        found[gain] = (roi(dimmed).box, float(np.mean(roi.foreground > 0)))
+    assert found[True][0] == (60, 40, 30, 40) and found[True][1] < 0.07  # the hand alone moves
+    # without it, most of the room "moves": the background is re-learnt and the hand is lost
+    assert found[False][0] is None
+    with pytest.raises(ValueError, match="'gain' parameter of MotionROI"):
+        MotionROI(gain="yes")
+
+
 def test_motion_roi_finds_the_largest_blobs_of_another_mask_as_it_finds_moving_ones():
     roi = MotionROI(min_area=0.01, arm_cut=False)
     mask = np.zeros((120, 160), np.uint8)
