@@ -45,8 +45,14 @@ class RecognizerConfig:
     reuse_tolerance: float = 0.5
     """A window whose mean absolute difference from the last classified one is at most this
     (grey levels) keeps the last label: a still hand is not classified again."""
-    motion: dict = field(default_factory=dict)
-    """Keyword parameters of `MotionROI`."""
+    motion: dict = field(default_factory=lambda: {"gain": True})
+    """Keyword parameters of `MotionROI`. By default with ``gain``: the background follows the
+    room's light level (a lamp, a cloud, a webcam's exposure), so a light switched does not mark
+    the room as moving. Measured (issue 5; `train-gestures` on 40 clips, five held-out sets, 601
+    segments): detection 67.0 % -> 69.1 % with 7.78 -> 8.76 false alarms per minute at the
+    threshold cross-validation picks, 3-5 points more at equal false alarms between 1 and 4 per
+    minute; through the camera channel (Table 1's hand-gesture column, 15 subjects) COACH reached
+    5,000 steps for more subjects. Models written before it have ``{}`` (no gain) and keep it."""
     edges: dict = field(default_factory=dict)
     """Keyword parameters of `ColourEdgeROI`."""
     tracker: dict = field(default_factory=dict)

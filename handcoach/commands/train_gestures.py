@@ -19,7 +19,7 @@ example:
   handcoach train-gestures train -o model_hog --hog-cell 8   # LBP + HOG
   handcoach train-gestures train -o model_ltp --ternary 3    # local ternary patterns: less noise-bound
   handcoach train-gestures train -o model_fast --jitter 0    # no jittered windows: less training time
-  handcoach train-gestures train -o model_gain --light-gain  # the motion branch follows the room's light
+  handcoach train-gestures train -o model_fixed --no-light-gain  # the background not scaled to the room's light
   handcoach train-gestures train -o model_steady --steady   # fewer false alarms, slower teaching by camera
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
   handcoach evaluate-gestures model other_clips --report report
@@ -55,10 +55,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(darker) only when it is at least T grey levels above (below) the centre "
                              "(3: as LBP at the threshold cross-validation picks, more detections at "
                              "a stricter one, see evaluate-gestures --threshold; default 0, the paper's LBP)")
-    parser.add_argument("--light-gain", action="store_true",
-                        help="the motion branch scales its background by the room's light level before "
-                             "differencing (a lamp, a cloud, a webcam's exposure): on held-out renders "
-                             "3-5 points more detections at equal false alarms; not the default yet")
+    parser.add_argument("--no-light-gain", action="store_true",
+                        help="the motion branch differences against its background as it is, without "
+                             "first scaling it by the room's light level (the default scales it: a lamp, "
+                             "a cloud or a webcam's exposure does not mark the room as moving)")
     parser.add_argument("--jitter", type=int, default=2, metavar="N",
                         help="extra hand windows per annotated frame at the box shifted and scaled a "
                              "little, as a tracker's box is (default 2; 0: the annotated box only)")
@@ -98,8 +98,8 @@ def run(args) -> int:
         lbp["hog_cell"] = args.hog_cell
     if args.ternary:
         lbp["ternary"] = args.ternary
-    if args.light_gain:
-        recognizer = replace(recognizer, motion={**recognizer.motion, "gain": True})
+    if args.no_light_gain:
+        recognizer = replace(recognizer, motion={**recognizer.motion, "gain": False})
     config = TrainConfig(recognizer=recognizer, n_splits=max(2, args.folds), frame_step=args.frame_step,
                          threshold_grid=threshold_grid,
                          seed=args.seed, select=args.select, jitter=args.jitter, lbp=lbp)

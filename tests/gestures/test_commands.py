@@ -115,15 +115,15 @@ def test_train_gestures_ternary_writes_a_model_of_ternary_patterns(synth_clips, 
     assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(report), "--quiet"]) == 0
 
 
-def test_train_gestures_light_gain_is_saved_in_the_model_and_used_by_its_recogniser(synth_clips, tmp_path):
+def test_train_gestures_no_light_gain_is_saved_in_the_model_and_used_by_its_recogniser(synth_clips, tmp_path):
     from handcoach.gestures import GestureRecognizer, load_model
 
     model = tmp_path / "model"
     assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet",
-                 "--light-gain"]) == 0
+                 "--no-light-gain"]) == 0
     m = load_model(model)
-    assert m.config.motion == {"gain": True}
-    assert GestureRecognizer(m).finder.motion.gain is True
+    assert m.config.motion == {"gain": False}
+    assert GestureRecognizer(m).finder.motion.gain is False
     report = tmp_path / "report"
     assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(report), "--quiet"]) == 0
 

@@ -177,3 +177,9 @@ def test_a_configuration_saved_before_the_skin_setting_keeps_the_whole_tracked_b
     assert HandFinder(fixed).skin.model is None   # a model written with the fixed range only
     with pytest.raises(ValueError, match="'skin' field"):
         RecognizerConfig(skin=[1, 2])
+
+
+def test_the_default_background_follows_the_room_s_light_and_older_configurations_do_not():
+    assert RecognizerConfig().motion == {"gain": True} and HandFinder().motion.gain is True
+    old = RecognizerConfig.from_dict({**RecognizerConfig().to_dict(), "motion": {}})  # as saved before
+    assert HandFinder(old).motion.gain is False

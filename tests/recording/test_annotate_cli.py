@@ -24,8 +24,8 @@ def test_annotate_by_keys_creates_and_corrects_segments_and_keeps_a_backup(clip,
     before = (clip.with_suffix(".json")).read_text()
     # truth: positive 35..51, negative 85..102, reward 141..161
     keys = ("right*36 [ "            # frame 36: positive now starts here
-            "right*24 5 right*9 e "  # a new neutral 60..69
-            "right*40 4 x "          # frame 109: a punishment segment started, then cancelled
+            "right*67 5 right*3 e "  # a new neutral 103..106, as the hand leaves
+            "right*3 4 x "           # frame 109: a punishment segment started, then cancelled
             "home right*150 3 "      # inside reward, the same gesture: nothing changes
             "2 s q")                 # reward relabelled negative; saved
     assert main(["annotate", str(clip), "--keys", keys]) == 0
@@ -33,9 +33,9 @@ def test_annotate_by_keys_creates_and_corrects_segments_and_keeps_a_backup(clip,
     assert "saved" in out and "person.json.bak" in out
     ann = load_annotation(clip.with_suffix(".json"))
     assert [(s.start, s.end, s.gesture) for s in ann.segments] == [
-        (36, 52, "positive"), (60, 70, "neutral"), (85, 103, "negative"), (141, 162, "negative")]
-    # the new segment got the tracker's box on every frame
-    assert all(ann.box_at(i) is not None for i in range(60, 70))
+        (36, 52, "positive"), (85, 103, "negative"), (103, 107, "neutral"), (141, 162, "negative")]
+    # the new segment got the tracker's box on every frame (the hand is in view until frame 106)
+    assert all(ann.box_at(i) is not None for i in range(103, 107))
     assert clip.with_name("person.json.bak").read_text() == before
     assert main(["check-clips", str(clip.parent)]) == 0
 

@@ -72,7 +72,12 @@ def test_only_what_the_recogniser_saw_reaches_the_bus(gesture_model):
     assert all(fb.source == "gestures" for fb in got)
     assert all(abs(fb.t * 30 - round(fb.t * 30)) < 1e-6 for fb in got)   # at frame times
     corrections = [fb for fb in got if fb.kind == "correction"]
-    assert corrections and corrections[0].t > 1.0 + GestureTiming().change_s  # late, as a gesture is
+    # what the hand showed: nearly all of them while "more" is held (a misread frame of this
+    # small test model aside) ...
+    held = [fb for fb in corrections if 1.0 <= fb.t <= 3.0 + 0.5]
+    assert len(held) >= 0.9 * len(corrections) and len(held) > 20
+    # ... and late, as a gesture is: none before the hand has changed its pose
+    assert held[0].t > 1.0 + GestureTiming().change_s
     s = studio.stats()
     assert s["frames"] == 121 and s["render_s_per_s"] > 0 and s["recognise_s_per_s"] > 0
 
