@@ -51,8 +51,9 @@ class RecognizerConfig:
     the room as moving. Measured (issue 5; `train-gestures` on 40 clips, five held-out sets, 601
     segments): detection 67.0 % -> 69.1 % with 7.78 -> 8.76 false alarms per minute at the
     threshold cross-validation picks, 3-5 points more at equal false alarms between 1 and 4 per
-    minute; through the camera channel (Table 1's hand-gesture column, 15 subjects) COACH reached
-    5,000 steps for more subjects. Models written before it have ``{}`` (no gain) and keep it."""
+    minute; through the camera channel (Table 1's hand-gesture column) COACH reached 5,000 steps
+    for 14 of the 15 subjects against 11. Models written before it have ``{}`` (no gain) and keep
+    it."""
     edges: dict = field(default_factory=dict)
     """Keyword parameters of `ColourEdgeROI`."""
     tracker: dict = field(default_factory=dict)
