@@ -122,7 +122,7 @@ class MotionROI:
         exposure): before differencing, the background is scaled by the median ratio of frame
         to background (over every 4th pixel of every 4th row, so a hand is a minority of them).
         Without it, a light level 10-30 % lower marks much of a bright room as moving until the
-        background has re-learnt it.
+        background has re-learnt it. The recogniser turns it on (`RecognizerConfig.motion`).
 
     Examples
     --------
@@ -178,6 +178,7 @@ class MotionROI:
         if self._bg is None or self._bg.shape != frame.shape:
             self._bg = frame.astype(np.float32)
             self._bg_u8 = frame.copy()
+            self._scaled = np.empty_like(frame)  # the background at the frame's light (gain)
             self._learn = np.empty((h, w), np.uint8)
             self.foreground = np.zeros((h, w), np.uint8)
             return RoiResult(None, self.foreground, 0, [])
@@ -186,7 +187,7 @@ class MotionROI:
             # the room's light level relative to the background's (robust to a hand: the median)
             ratio = float(np.median((frame[::4, ::4].astype(np.float32) + 1.0) / (self._bg[::4, ::4] + 1.0)))
             if abs(ratio - 1.0) > 0.01:
-                ref = cv2.convertScaleAbs(self._bg, alpha=ratio)
+                ref = cv2.convertScaleAbs(self._bg, self._scaled, alpha=ratio)
         diff = _channel_max(cv2.absdiff(frame, ref))
         _, raw = cv2.threshold(diff, self.threshold, 255, cv2.THRESH_BINARY)
         moving = cv2.countNonZero(raw)
