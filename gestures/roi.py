@@ -91,6 +91,15 @@ def _channel_max(img):
     return m
 
 
+def _components(mask):
+    """``cv2.connectedComponentsWithStats`` (8-connected) with 16-bit labels wherever every
+    possible label fits in them: half the time of 32-bit ones on working-size masks."""
+    h, w = mask.shape[:2]
+    # 8-connected components are at most one per 2 x 2 pixels, plus the background's label
+    ltype = cv2.CV_16U if ((h + 1) // 2) * ((w + 1) // 2) + 1 <= 65535 else cv2.CV_32S
+    return cv2.connectedComponentsWithStats(mask, connectivity=8, ltype=ltype)
+
+
 class MotionROI:
     """Moving blobs by background subtraction; the largest is the hand candidate.
 
@@ -215,7 +224,7 @@ class MotionROI:
         return [c.box for c in self._candidates(mask, self.min_area * h * w).candidates[:limit]]
 
     def _candidates(self, fg, min_area):
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(fg, connectivity=8)
+        n, labels, stats, _ = _components(fg)
         if n <= 1:
             return RoiResult(None, np.zeros_like(fg), 0, [])
         areas = stats[1:, cv2.CC_STAT_AREA]
@@ -394,7 +403,7 @@ class ColourEdgeROI:
         cv2.accumulateWeighted(frame, self._col, self.alpha, mask=cv2.bitwise_and(learn, edges))
         # Area filtering in the edge domain, on the dilated moving edges ...
         grown = cv2.dilate(moving, self._kernel)
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(grown, connectivity=8)
+        n, labels, stats, _ = _components(grown)
         if n <= 1:
             return RoiResult(None, np.zeros((h, w), np.uint8), 0)
         keep = np.zeros(n, np.uint8)

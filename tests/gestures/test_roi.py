@@ -52,6 +52,22 @@ def test_motion_roi_finds_the_largest_blobs_of_another_mask_as_it_finds_moving_o
     assert roi.blobs(np.zeros_like(mask), 3) == []
 
 
+def test_components_take_16_bit_labels_only_where_every_label_fits():
+    from handcoach.gestures.roi import _components
+
+    rng = np.random.default_rng(3)
+    speckle = np.where(rng.random((120, 160)) < 0.3, 255, 0).astype(np.uint8)
+    n, labels, stats, centroids = _components(speckle)
+    m, labels32, stats32, centroids32 = cv2.connectedComponentsWithStats(speckle, connectivity=8)
+    assert labels.dtype == np.uint16 and n == m > 100
+    assert np.array_equal(labels, labels32) and np.array_equal(stats, stats32)
+    # a checkerboard of isolated pixels: one component per 2 x 2 pixels, too many for 16 bits
+    grid = np.zeros((600, 600), np.uint8)
+    grid[::2, ::2] = 255
+    n, labels, _, _ = _components(grid)
+    assert labels.dtype == np.int32 and n == 300 * 300 + 1
+
+
 def test_motion_roi_ignores_specks_smaller_than_min_area():
     roi = MotionROI(min_area=0.01)
     roi(_bg())
