@@ -320,6 +320,11 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         best = max(results, key=lambda r: (round(r[key], 3), r["threshold"], -r["C"]))
         C, thr = best["C"], best["threshold"]
         log(f"chosen: C={C:g} threshold={thr:g} (CV {key.replace('_', ' ').replace('event f1', 'F1 of events')} {best[key]:.3f})")
+        if len(set(config.threshold_grid)) > 1 and thr == max(config.threshold_grid):
+            # the optimum is not bracketed: a stricter threshold may score higher still
+            log(f"note: {thr:g} is the strictest threshold tried; a stricter one may do better still "
+                f"(fewer false alarms, fewer detections): `evaluate-gestures` prints the operating "
+                f"points on clips of yours, and `--threshold T --save-model M` keeps the one you choose")
     else:
         C, thr = config.C_grid[0], config.threshold_grid[0]
     classifier = GestureSVMs(C=C, threshold=thr, random_state=config.seed).fit(X, y)

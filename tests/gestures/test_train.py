@@ -41,3 +41,18 @@ def test_jitter_adds_that_many_hand_windows_per_annotated_frame(synth_clips):
     assert int(np.sum(more[1] == "none")) == int(np.sum(base[1] == "none"))
     with pytest.raises(ValueError, match="'jitter' field"):
         TrainConfig(jitter=-1)
+
+
+def test_training_says_when_it_chose_the_strictest_threshold_of_its_grid(synth_clips):
+    from handcoach.datasets import list_clips
+    from handcoach.gestures import TrainConfig, train_model
+
+    clips = list_clips(synth_clips)
+    for grid, strictest in (((-5.0, 0.25), True), ((0.25, 50.0), False)):
+        # -5: every tracked window reads as a gesture (false alarms); 50: none ever does
+        lines = []
+        model = train_model(clips, TrainConfig(C_grid=(0.1,), threshold_grid=grid, n_splits=2),
+                            progress=False, log=lines.append)
+        assert model.classifier.threshold == 0.25
+        noted = [line for line in lines if line.startswith("note: 0.25 is the strictest threshold tried")]
+        assert len(noted) == (1 if strictest else 0), lines[-3:]
