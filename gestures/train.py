@@ -324,7 +324,8 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
             # the optimum is not bracketed: a stricter threshold may score higher still
             log(f"note: {thr:g} is the strictest threshold tried; a stricter one may do better still "
                 f"(fewer false alarms, fewer detections): `evaluate-gestures` prints the operating "
-                f"points on clips of yours, and `--threshold T --save-model M` keeps the one you choose")
+                f"points on clips of yours, and `evaluate-gestures ... --threshold T --save-model M` keeps "
+                f"the one you choose")
     else:
         C, thr = config.C_grid[0], config.threshold_grid[0]
     classifier = GestureSVMs(C=C, threshold=thr, random_state=config.seed).fit(X, y)
