@@ -325,7 +325,8 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
             log(f"note: {thr:g} is the strictest threshold tried; a stricter one may do better still "
                 f"(fewer false alarms, fewer detections): `evaluate-gestures` prints the operating "
                 f"points on clips of yours, and `evaluate-gestures ... --threshold T --save-model M` keeps "
-                f"the one you choose")
+                f"the one you choose (a stricter model reads fewer of a teacher's corrections: on "
+                f"the renders, 0.75 taught COACH through the camera worse than 0.5; README)")
     else:
         C, thr = config.C_grid[0], config.threshold_grid[0]
     classifier = GestureSVMs(C=C, threshold=thr, random_state=config.seed).fit(X, y)
