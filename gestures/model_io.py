@@ -6,7 +6,10 @@ The file at exactly the path given (no suffix added) holds:
   that wrote it, the `RecognizerConfig`, the descriptor's and the classifier's parameters, and
   what training measured;
 - ``coef``, ``intercept``: the five SVMs as float64 arrays;
-- ``classes``, ``gestures``: labels as fixed-width unicode arrays.
+- ``classes``, ``gestures``: labels as fixed-width unicode arrays;
+- or, for a CNN model (header ``"classifier": {"kind": "cnn", ...}``, descriptor ``"kind":
+  "pixels"``), ``cnn.<layer>.w`` / ``cnn.<layer>.b`` float32 arrays (`cnn.weight_shapes`) in
+  place of ``coef`` and ``intercept``.
 
 `load_model` opens it with ``allow_pickle=False`` (nothing in it can execute), checks the format
 name and version and every array's shape, and names the file in every error.
@@ -33,6 +36,8 @@ MODEL_VERSION = 1
 
 _DESCRIPTOR_PARAMS = ("P", "R", "method", "grid", "mask_zero", "hog_cell", "ternary")
 _CLASSIFIER_PARAMS = ("C", "threshold", "none_label", "class_weight", "max_iter")
+_CNN_PARAMS = ("channels", "hidden", "epochs", "batch_size", "learning_rate", "weight_decay", "augment",
+               "threshold", "none_label", "random_state")
 
 
 @dataclass
@@ -63,21 +68,31 @@ def save_model(model: GestureModel, path) -> Path:
     path = Path(path)
     if path.is_dir():
         raise ValueError(f"{path}: is a folder; give a file path for the model.")
+    from handcoach.gestures.cnn import WindowCNN
+
     d, c = model.descriptor, model.classifier
+    if isinstance(c, WindowCNN):
+        descriptor = {"kind": "pixels", "window_shape": list(d.window_shape_)}
+        classifier = {"kind": "cnn", **{k: _jsonable(getattr(c, k)) for k in _CNN_PARAMS}}
+        weights = {f"cnn.{k}": np.asarray(v, dtype=np.float32) for k, v in c.weights_.items()}
+    else:
+        descriptor = {**{k: _jsonable(getattr(d, k)) for k in _DESCRIPTOR_PARAMS},
+                      "window_shape": list(d.window_shape_)}
+        classifier = {k: _jsonable(getattr(c, k)) for k in _CLASSIFIER_PARAMS}
+        weights = {"coef": np.asarray(c.coef_, dtype=np.float64),
+                   "intercept": np.asarray(c.intercept_, dtype=np.float64)}
     header = {
         "format": MODEL_FORMAT,
         "version": MODEL_VERSION,
         "handcoach_version": __version__,
         "config": model.config.to_dict(),
-        "descriptor": {**{k: _jsonable(getattr(d, k)) for k in _DESCRIPTOR_PARAMS},
-                       "window_shape": list(d.window_shape_)},
-        "classifier": {k: _jsonable(getattr(c, k)) for k in _CLASSIFIER_PARAMS},
+        "descriptor": descriptor,
+        "classifier": classifier,
         "info": model.info,
     }
     arrays = {
         "header": np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8),
-        "coef": np.asarray(c.coef_, dtype=np.float64),
-        "intercept": np.asarray(c.intercept_, dtype=np.float64),
+        **weights,
         "classes": np.asarray([str(v) for v in c.classes_]),
         "gestures": np.asarray([str(v) for v in c.gestures_]),
     }
@@ -141,6 +156,8 @@ def load_model(path) -> GestureModel:
             f"{header.get('handcoach_version', '?')}); this handcoach reads version {MODEL_VERSION}. "
             f"Retrain it with `handcoach train-gestures`."
         )
+    if isinstance(header.get("classifier"), dict) and header["classifier"].get("kind") == "cnn":
+        return _load_cnn(path, header, arrays)
     try:
         config = RecognizerConfig.from_dict(header["config"], where=str(path))
         dp = dict(header["descriptor"])
@@ -182,5 +199,46 @@ def load_model(path) -> GestureModel:
     classifier.intercept_ = intercept
     classifier.n_features_in_ = n_feat
     classifier._has_none = bool(np.any(classes == classifier.none_label))
+    classifier._prepare()
+    return GestureModel(config, descriptor, classifier, header.get("info", {}))
+
+
+def _load_cnn(path, header, arrays) -> GestureModel:
+    """The `WindowCNN` model of `load_model` (its header and arrays already read)."""
+    from handcoach.gestures.cnn import LAYERS, PixelWindow, WindowCNN, weight_shapes
+
+    try:
+        config = RecognizerConfig.from_dict(header["config"], where=str(path))
+        dp = dict(header["descriptor"])
+        if dp.pop("kind", None) != "pixels":
+            raise ValueError("a CNN model's descriptor must be of kind 'pixels'")
+        window_shape = tuple(int(v) for v in dp.pop("window_shape"))
+        cp = dict(header["classifier"])
+        cp.pop("kind")
+        cp["channels"] = tuple(cp["channels"])
+        classifier = WindowCNN(**cp, window_shape=window_shape)
+        classifier._check_params()
+        classes, gestures = arrays["classes"], arrays["gestures"]
+        if classes.dtype.kind != "U" or gestures.dtype.kind != "U" or not set(gestures.tolist()) <= set(classes.tolist()):
+            raise ValueError("labels are not unicode arrays, or gestures not among the classes")
+        shapes = weight_shapes(classifier.channels, classifier.hidden, window_shape, len(classes))
+        weights = {}
+        for name, shape in shapes.items():
+            a = arrays.get(f"cnn.{name}")
+            if a is None or a.shape != shape or a.dtype != np.float32 or not np.all(np.isfinite(a)):
+                got = "missing" if a is None else f"{a.dtype} {a.shape}"
+                raise ValueError(f"weights 'cnn.{name}' must be finite float32 of shape {shape}; got {got}")
+            weights[name] = a
+        assert set(n.split(".")[0] for n in shapes) == set(LAYERS)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: damaged gesture model (CNN; {type(exc).__name__}: {exc}).") from None
+    descriptor = PixelWindow(window_shape=window_shape)
+    descriptor.window_shape_ = window_shape
+    descriptor.n_features_in_ = window_shape[0] * window_shape[1]
+    descriptor._prepare()
+    classifier.classes_ = classes
+    classifier.window_shape_ = window_shape
+    classifier.weights_ = weights
+    classifier.n_features_in_ = descriptor.n_features_in_
     classifier._prepare()
     return GestureModel(config, descriptor, classifier, header.get("info", {}))

@@ -80,6 +80,15 @@ class TrainConfig:
     coverage 38.9 % -> 42.4 %. 0: the annotated box only."""
     seed: int = 0
     """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
+    classifier: str = "svm"
+    """"svm": LBP histograms and five linear SVMs (the paper's); "cnn": `WindowCNN` over the
+    windows' pixels (needs PyTorch to train; `C_grid` and `lbp` unused, `cnn_threshold_grid`
+    in place of `threshold_grid`)."""
+    cnn: dict = field(default_factory=dict)
+    """Keyword parameters of `WindowCNN` (channels, hidden, epochs, ...)."""
+    cnn_threshold_grid: tuple = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    """Candidate "none" thresholds of a CNN: its gesture's logit minus the none logit (2.2: the
+    gesture nine times as likely as no gesture)."""
 
     def __post_init__(self):
         for name in ("n_splits", "frame_step", "random_none_per_clip", "jitter"):
@@ -93,6 +102,10 @@ class TrainConfig:
             raise ValueError(f"The 'select' field of TrainConfig must be 'events' or 'frames'. Got {self.select!r} instead.")
         if not self.threshold_grid:
             raise ValueError("The 'threshold_grid' field of TrainConfig must hold at least one threshold.")
+        if self.classifier not in ("svm", "cnn"):
+            raise ValueError(f"The 'classifier' field of TrainConfig must be 'svm' or 'cnn'. Got {self.classifier!r} instead.")
+        if self.classifier == "cnn" and not self.cnn_threshold_grid:
+            raise ValueError("The 'cnn_threshold_grid' field of TrainConfig must hold at least one threshold.")
 
 
 def _near_segment_edge(i, segments, margin_frames):
@@ -265,7 +278,25 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     if NONE not in y:
         raise ValueError("train_model: no 'none' window (frames outside segments or clips without gestures are needed).")
     side = config.recognizer.window_side
-    descriptor = LBPTransformer(window_shape=(side, side), **config.lbp)
+    cnn = config.classifier == "cnn"
+    if cnn:
+        from handcoach.gestures.cnn import PixelWindow, WindowCNN
+
+        WindowCNN(**config.cnn)._check_params()  # a bad setting fails before any training
+        descriptor = PixelWindow(window_shape=(side, side))
+        settings = [{}]
+        threshold_grid = config.cnn_threshold_grid
+
+        def make(setting, threshold=0.0):
+            return WindowCNN(**config.cnn, threshold=threshold, window_shape=(side, side),
+                             random_state=config.seed, progress=progress)
+    else:
+        descriptor = LBPTransformer(window_shape=(side, side), **config.lbp)
+        settings = [{"C": C} for C in config.C_grid]
+        threshold_grid = config.threshold_grid
+
+        def make(setting, threshold=0.0):
+            return GestureSVMs(C=setting["C"], threshold=threshold, random_state=config.seed)
     windows = collected["windows"]
     X_all = descriptor.fit_transform(windows.reshape(len(windows), -1))
     X = X_all[fit]
@@ -280,22 +311,22 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     has_segments = any(c.annotation is not None and c.annotation.segments for c in clips)
     results = []
     if cv:
-        with tqdm(total=len(config.C_grid) * len(cv), desc="cross-validation", unit="fit",
+        with tqdm(total=len(settings) * len(cv), desc="cross-validation", unit="fit",
                   disable=not progress) as bar:
-            for C in config.C_grid:
+            for setting in settings:
                 decisions = np.full((len(labels), len(present)), np.nan)
                 for train, test in cv:
                     train = train[fit[train]]
-                    clf = GestureSVMs(C=C, random_state=config.seed).fit(X_all[train], labels[train])
+                    clf = make(setting).fit(X_all[train], labels[train])
                     s = clf.scores(X_all[test])
                     cols = [present.index(str(g)) for g in clf.gestures_]
                     decisions[np.ix_(test, cols)] = s
                     bar.update(1)
                 decisions = np.nan_to_num(decisions, nan=-np.inf)
-                for thr in config.threshold_grid:
+                for thr in threshold_grid:
                     best = decisions[fit].argmax(axis=1)
                     pred = np.where(decisions[fit].max(axis=1) >= thr, np.asarray(present)[best], NONE)
-                    r = {"C": C, "threshold": thr, "balanced_accuracy": float(balanced_accuracy_score(y, pred))}
+                    r = {**setting, "threshold": thr, "balanced_accuracy": float(balanced_accuracy_score(y, pred))}
                     if has_segments:
                         hits, n_seg, n_false, minutes = replay_events(clips, decisions, present, thr, collected, config)
                         # F1 of events: recall = detected segments, precision = events that
@@ -305,22 +336,23 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
                         r.update(detection_rate=recall, false_alarms_per_min=n_false / max(minutes, 1e-9),
                                  event_f1=2 * precision * recall / max(precision + recall, 1e-9))
                     results.append(r)
-                bar.set_postfix(C=C)
+                bar.set_postfix(**setting)
         log(f"cross-validation ({n_splits} folds grouped by clip): balanced accuracy over gestures + none"
             + ("; the decoder replayed on the held-out clips' tracks: detection rate, false alarms per "
                "minute, F1 of events (detected segments vs false alarms)" if has_segments else ""))
         for r in results:
-            line = f"  C={r['C']:<6g} threshold={r['threshold']:<6g} {r['balanced_accuracy']:.3f}"
+            line = (f"  C={r['C']:<6g}" if "C" in r else " ") + f" threshold={r['threshold']:<6g} {r['balanced_accuracy']:.3f}"
             if "event_f1" in r:
                 line += (f"  detection {100 * r['detection_rate']:5.1f} %  false alarms "
                          f"{r['false_alarms_per_min']:5.2f}/min  F1 {r['event_f1']:.3f}")
             log(line)
         # Events decide (what the evaluation counts); ties: the higher threshold, the smaller C.
         key = "event_f1" if has_segments and config.select == "events" else "balanced_accuracy"
-        best = max(results, key=lambda r: (round(r[key], 3), r["threshold"], -r["C"]))
-        C, thr = best["C"], best["threshold"]
-        log(f"chosen: C={C:g} threshold={thr:g} (CV {key.replace('_', ' ').replace('event f1', 'F1 of events')} {best[key]:.3f})")
-        if len(set(config.threshold_grid)) > 1 and thr == max(config.threshold_grid):
+        best = max(results, key=lambda r: (round(r[key], 3), r["threshold"], -r.get("C", 0)))
+        setting, thr = {k: best[k] for k in settings[0]}, best["threshold"]
+        log(f"chosen: {''.join(f'{k}={v:g} ' for k, v in setting.items())}threshold={thr:g} "
+            f"(CV {key.replace('_', ' ').replace('event f1', 'F1 of events')} {best[key]:.3f})")
+        if len(set(threshold_grid)) > 1 and thr == max(threshold_grid):
             # the optimum is not bracketed: a stricter threshold may score higher still
             log(f"note: {thr:g} is the strictest threshold tried; a stricter one may do better still "
                 f"(fewer false alarms, fewer detections): `evaluate-gestures` prints the operating "
@@ -328,14 +360,16 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
                 f"the one you choose (a stricter model reads fewer of a teacher's corrections: on "
                 f"the renders, 0.75 taught COACH through the camera worse than 0.5; README)")
     else:
-        C, thr = config.C_grid[0], config.threshold_grid[0]
-    classifier = GestureSVMs(C=C, threshold=thr, random_state=config.seed).fit(X, y)
+        setting, thr = settings[0], threshold_grid[0]
+    classifier = make(setting, thr).fit(X, y)
+    classifier.progress = False  # a loaded model has no bar either
     info = {
         "clips": [str(c.path) for c in clips],
         "clip_windows": np.bincount(groups, minlength=len(clips)).tolist() if len(groups) else [0] * len(clips),
         "windows": counts,
         "cv": results,
-        "C": C,
+        "classifier": config.classifier,
+        **setting,
         "threshold": thr,
         "train_config": _config_dict(config),
     }

@@ -1,0 +1,270 @@
+"""A small convolutional network over the hand window: `WindowCNN`, and `PixelWindow` to feed it.
+
+The paper reads the hand window through LBP histograms and one linear SVM per gesture
+(`descriptor`, `classifier`); that pair is the default. `WindowCNN` is the opt-in alternative
+(``train-gestures --classifier cnn``): three 3 x 3/5 x 5 convolutions with max pooling and two
+dense layers, learnt from the windows' pixels with PyTorch, over the same tracked, background-
+blanked windows, behind the same decoder. Measured on held-out renders (issue 5; the 40 default
+training clips, five sets of other seeds, 245 segments in 11.1 minutes; the decoder replayed on
+the default recogniser's tracks): 7-10 points more of the gestures detected than the SVMs at the
+same false-alarm rate.
+
+Training needs PyTorch (``pip install 'handcoach[cnn]'``, see README); running a trained model
+does not: its weights are plain arrays (batch norms folded into the convolutions) and the
+forward pass is numpy (`forward`), so a model file stays data and the recogniser runs wherever
+handcoach does.
+
+The network sees two channels of the window: its grey levels standardised over the hand's
+pixels (non-zero: the pipeline blanks the subtracted background) and that mask itself. Its
+score for gesture g is the logit of g minus the logit of "none" (log p(g) / p(none)), so the
+"none" threshold is 0 where the network finds g as likely as no gesture.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+from sklearn.base import BaseEstimator, ClassifierMixin, TransformerMixin
+from sklearn.utils.multiclass import check_classification_targets
+from sklearn.utils.validation import check_is_fitted, validate_data
+
+__all__ = ["PixelWindow", "WindowCNN", "LAYERS", "forward", "window_inputs"]
+
+LAYERS = ("conv1", "conv2", "conv3", "dense", "out")
+"""The network's layers; each has ``<layer>.w`` and ``<layer>.b`` in `WindowCNN.weights_`."""
+
+_KERNELS = (5, 3, 3)
+
+TORCH_MISSING = (
+    "train-gestures --classifier cnn needs PyTorch, which handcoach does not install by default: "
+    "`.venv/bin/pip install torch --index-url https://download.pytorch.org/whl/cpu` "
+    "(the CPU build, about 200 MB). Running a trained CNN model does not need it."
+)
+
+
+def _window_shape(n_features, window_shape):
+    if window_shape is not None:
+        return tuple(int(v) for v in window_shape)
+    side = math.isqrt(n_features)
+    if side * side != n_features:
+        raise ValueError(
+            f"WindowCNN takes flattened square windows when window_shape is None; rows of "
+            f"{n_features} values are not square."
+        )
+    return side, side
+
+
+def window_inputs(X, window_shape) -> np.ndarray:
+    """Flattened windows ``(n, h*w)`` (grey levels, 0 = background) -> network input
+    ``(n, h, w, 2)`` float32: grey standardised over the non-zero pixels, and the mask."""
+    h, w = window_shape
+    x = np.asarray(X, dtype=np.float32).reshape(-1, h, w)
+    m = (x > 0).astype(np.float32)
+    n = m.sum(axis=(1, 2), keepdims=True) + 1e-3
+    mu = (x * m).sum(axis=(1, 2), keepdims=True) / n
+    sd = np.sqrt((((x - mu) ** 2) * m).sum(axis=(1, 2), keepdims=True) / n) + 5.0
+    return np.stack([(x - mu) / sd * m, m], axis=-1)
+
+
+def _conv(x, w, b):
+    """Same-padded convolution of NHWC ``x`` with ``w`` ``(k*k*c_in, c_out)`` (im2col, one matmul)."""
+    n, h, wd, c = x.shape
+    k = math.isqrt(w.shape[0] // c)
+    p = k // 2
+    xp = np.pad(x, ((0, 0), (p, p), (p, p), (0, 0)))
+    cols = sliding_window_view(xp, (k, k), axis=(1, 2))  # n, h, w, c, k, k
+    cols = cols.reshape(n * h * wd, c * k * k)
+    return (cols @ w + b).reshape(n, h, wd, -1)
+
+
+def _relu_pool(x):
+    n, h, w, c = x.shape
+    x = x.reshape(n, h // 2, 2, w // 2, 2, c).max(axis=(2, 4))
+    return np.maximum(x, 0.0, out=x)
+
+
+def forward(weights: dict, inputs: np.ndarray) -> np.ndarray:
+    """Logits ``(n, n_classes)`` of the network ``weights`` on ``inputs`` ``(n, h, w, 2)``."""
+    x = inputs
+    for name in LAYERS[:3]:
+        x = _relu_pool(_conv(x, weights[f"{name}.w"], weights[f"{name}.b"]))
+    x = x.reshape(len(x), -1)
+    x = np.maximum(x @ weights["dense.w"] + weights["dense.b"], 0.0)
+    return x @ weights["out.w"] + weights["out.b"]
+
+
+def weight_shapes(channels, hidden, window_shape, n_classes) -> dict:
+    """The shape every array of `WindowCNN.weights_` must have."""
+    c1, c2, c3 = channels
+    h, w = window_shape
+    shapes = {}
+    for name, k, cin, cout in zip(LAYERS, _KERNELS, (2, c1, c2), (c1, c2, c3)):
+        shapes[f"{name}.w"] = (k * k * cin, cout)
+        shapes[f"{name}.b"] = (cout,)
+    shapes["dense.w"] = ((h // 8) * (w // 8) * c3, hidden)
+    shapes["dense.b"] = (hidden,)
+    shapes["out.w"] = (hidden, n_classes)
+    shapes["out.b"] = (n_classes,)
+    return shapes
+
+
+class PixelWindow(TransformerMixin, BaseEstimator):
+    """The descriptor of a `WindowCNN` model: the window's pixels, flattened, as they are.
+
+    Parameters
+    ----------
+    window_shape : (height, width) or None
+        None: square, from the row length.
+    """
+
+    def __init__(self, window_shape=None):
+        self.window_shape = window_shape
+
+    def fit(self, X, y=None):
+        X = validate_data(self, X, dtype=np.float32)
+        self.window_shape_ = _window_shape(X.shape[1], self.window_shape)
+        self._prepare()
+        return self
+
+    def _prepare(self):
+        self.n_output_features = self.window_shape_[0] * self.window_shape_[1]
+
+    def transform(self, X):
+        check_is_fitted(self, "window_shape_")
+        return validate_data(self, X, reset=False, dtype=np.float32)
+
+    def describe(self, window: np.ndarray) -> np.ndarray:
+        """One window (already the model's size) -> its row."""
+        return np.asarray(window, dtype=np.float32).reshape(-1)
+
+
+class WindowCNN(ClassifierMixin, BaseEstimator):
+    """A convolutional network over hand windows, with a thresholded "none" like `GestureSVMs`.
+
+    Parameters
+    ----------
+    channels : (int, int, int), default=(16, 32, 64)
+        Filters of the three convolutions (5 x 5, 3 x 3, 3 x 3, each followed by ReLU and 2 x 2
+        max pooling: the window's sides must be multiples of 8).
+    hidden : int, default=128
+        Units of the dense layer.
+    epochs : int, default=12
+        Passes over the training windows (one-cycle learning-rate schedule).
+    batch_size : int, default=128
+    learning_rate : float, default=3e-3
+        Peak learning rate of Adam.
+    weight_decay : float, default=1e-4
+    augment : bool, default=True
+        Random affine warps (scale +-15 %, rotation +-0.2 rad, shift +-15 %), contrast and
+        noise on every batch: the training clips' hands are few against the footage it will see.
+    threshold : float, default=0.0
+        A window whose best gesture score (logit minus the none logit) is below this is
+        ``none_label``.
+    none_label : str, default="none"
+    window_shape : (height, width) or None, default=None
+    random_state : int, default=0
+        Seeds the initial weights, the batches and the augmentation.
+    progress : bool, default=False
+        A tqdm bar over the epochs.
+
+    Attributes
+    ----------
+    classes_, gestures_ : ndarray
+    weights_ : dict of str -> float32 ndarray
+        `LAYERS`' weights and biases, batch norms folded in (see `weight_shapes`).
+    """
+
+    def __init__(self, channels=(16, 32, 64), hidden=128, epochs=12, batch_size=128, learning_rate=3e-3,
+                 weight_decay=1e-4, augment=True, threshold=0.0, none_label="none", window_shape=None,
+                 random_state=0, progress=False):
+        self.channels = channels
+        self.hidden = hidden
+        self.epochs = epochs
+        self.batch_size = batch_size
+        self.learning_rate = learning_rate
+        self.weight_decay = weight_decay
+        self.augment = augment
+        self.threshold = threshold
+        self.none_label = none_label
+        self.window_shape = window_shape
+        self.random_state = random_state
+        self.progress = progress
+
+    def _check_params(self):
+        ch = self.channels
+        if not (isinstance(ch, (tuple, list)) and len(ch) == 3
+                and all(isinstance(c, int) and not isinstance(c, bool) and c > 0 for c in ch)):
+            raise ValueError(f"The 'channels' parameter of WindowCNN must be three ints > 0. Got {ch!r} instead.")
+        for name in ("hidden", "epochs", "batch_size"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"The '{name}' parameter of WindowCNN must be an int >= 1. Got {v!r} instead.")
+        for name in ("learning_rate", "weight_decay", "threshold"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or (name != "threshold" and v < 0):
+                raise ValueError(f"The '{name}' parameter of WindowCNN must be a finite number"
+                                 f"{' >= 0' if name != 'threshold' else ''}. Got {v!r} instead.")
+
+    def fit(self, X, y):
+        """Learn the network from flattened windows ``X`` and labels ``y`` (needs PyTorch)."""
+        self._check_params()
+        X, y = validate_data(self, X, y, dtype=np.float32)
+        check_classification_targets(y)
+        shape = _window_shape(X.shape[1], self.window_shape)
+        if shape[0] % 8 or shape[1] % 8:
+            raise ValueError(f"WindowCNN needs window sides that are multiples of 8. Got {shape}.")
+        self.classes_ = np.unique(y)
+        if len(self.classes_) < 2:
+            raise ValueError(f"WindowCNN needs at least 2 classes in y. Got {self.classes_.tolist()}.")
+        try:
+            import torch
+        except ImportError:
+            raise ImportError(TORCH_MISSING) from None
+        from handcoach.gestures import _cnn_torch
+
+        self.window_shape_ = shape
+        y_idx = np.searchsorted(self.classes_, y)
+        self.weights_ = _cnn_torch.train(self, window_inputs(X, shape), y_idx, len(self.classes_), torch)
+        self._prepare()
+        return self
+
+    def _prepare(self):
+        has_none = self.classes_.dtype.kind in "US" and bool(np.any(self.classes_ == self.none_label))
+        self._has_none = has_none
+        self.gestures_ = self.classes_[self.classes_ != self.none_label] if has_none else self.classes_
+        self._gesture_cols = np.flatnonzero(self.classes_ != self.none_label) if has_none \
+            else np.arange(len(self.classes_))
+        self._none_col = int(np.flatnonzero(self.classes_ == self.none_label)[0]) if has_none else None
+
+    def logits(self, X) -> np.ndarray:
+        """The network's logits ``(n, n_classes)`` of flattened windows (no validation)."""
+        return forward(self.weights_, window_inputs(X, self.window_shape_))
+
+    def scores(self, X) -> np.ndarray:
+        """Gesture scores ``(n, n_gestures)``: each gesture's logit minus the none logit (without a
+        none class, the log-probability of each gesture)."""
+        z = self.logits(X)
+        if self._none_col is not None:
+            return z[:, self._gesture_cols] - z[:, [self._none_col]]
+        z = z - z.max(axis=1, keepdims=True)
+        return z - np.log(np.exp(z).sum(axis=1, keepdims=True))
+
+    def _full_decision(self, X):
+        check_is_fitted(self, "weights_")
+        X = validate_data(self, X, reset=False, dtype=np.float32)
+        s = self.scores(X)
+        D = np.empty((X.shape[0], len(self.classes_)))
+        D[:, self._gesture_cols] = s
+        if self._none_col is not None:
+            D[:, self._none_col] = self.threshold
+        return D
+
+    def decision_function(self, X):
+        """Per-class scores ``(n, n_classes)``; the none column is ``threshold``."""
+        return self._full_decision(X)
+
+    def predict(self, X):
+        """The gesture with the best score, or ``none_label`` when none reaches ``threshold``."""
+        return self.classes_[np.argmax(self._full_decision(X), axis=1)]

@@ -1,0 +1,186 @@
+"""The opt-in CNN classifier: numpy forward pass, model files, the pipeline, and (with PyTorch
+installed) training and the export of a trained network."""
+import json
+import sys
+
+import numpy as np
+import pytest
+
+from handcoach.gestures import GestureRecognizer, load_model, save_model
+from handcoach.gestures.cnn import (TORCH_MISSING, PixelWindow, WindowCNN, forward, weight_shapes,
+                                    window_inputs)
+from handcoach.gestures.model_io import GestureModel
+
+CLASSES = np.array(["negative", "neutral", "none", "positive", "punishment", "reward"])
+
+
+def _random_cnn(seed=0, side=16, channels=(4, 4, 8), hidden=8, threshold=0.0):
+    """A WindowCNN with random weights (what a trained one is, as far as files and pipeline go)."""
+    rng = np.random.default_rng(seed)
+    clf = WindowCNN(channels=channels, hidden=hidden, threshold=threshold, window_shape=(side, side))
+    clf.classes_ = CLASSES
+    clf.window_shape_ = (side, side)
+    clf.n_features_in_ = side * side
+    clf.weights_ = {k: rng.normal(0, 0.5, s).astype(np.float32)
+                    for k, s in weight_shapes(channels, hidden, (side, side), len(CLASSES)).items()}
+    clf._prepare()
+    return clf
+
+
+def _reference_forward(weights, x):
+    """Plain loops: same-padded cross-correlation, ReLU, 2x2 max pool; dense layers."""
+    for name in ("conv1", "conv2", "conv3"):
+        w, b = weights[f"{name}.w"], weights[f"{name}.b"]
+        n, h, wd, c = x.shape
+        k = int(round((w.shape[0] / c) ** 0.5))
+        kern = w.T.reshape(-1, c, k, k)  # (out, in, ky, kx)
+        p = k // 2
+        xp = np.pad(x, ((0, 0), (p, p), (p, p), (0, 0)))
+        y = np.zeros((n, h, wd, kern.shape[0]))
+        for i in range(h):
+            for j in range(wd):
+                patch = xp[:, i:i + k, j:j + k, :]  # n, ky, kx, c
+                y[:, i, j, :] = np.einsum("nyxc,ocyx->no", patch, kern) + b
+        y = np.maximum(y, 0)
+        x = y.reshape(n, h // 2, 2, wd // 2, 2, -1).max(axis=(2, 4))
+    x = np.maximum(x.reshape(len(x), -1) @ weights["dense.w"] + weights["dense.b"], 0)
+    return x @ weights["out.w"] + weights["out.b"]
+
+
+def test_the_numpy_forward_pass_matches_a_plain_loop_implementation():
+    clf = _random_cnn(side=16)
+    X = np.random.default_rng(1).integers(0, 256, (3, 256)).astype(np.float32)
+    X[:, :40] = 0  # blanked background
+    inp = window_inputs(X, (16, 16))
+    np.testing.assert_allclose(forward(clf.weights_, inp), _reference_forward(clf.weights_, inp.astype(np.float64)),
+                               rtol=1e-4, atol=1e-4)
+
+
+def test_window_inputs_standardise_the_hand_and_keep_the_background_zero():
+    X = np.zeros((1, 64), np.float32)
+    X[0, 10:30] = np.linspace(50, 200, 20)
+    inp = window_inputs(X, (8, 8))
+    grey, mask = inp[0, ..., 0].ravel(), inp[0, ..., 1].ravel()
+    assert mask.sum() == 20 and np.all(grey[mask == 0] == 0)
+    assert abs(grey[mask == 1].mean()) < 1e-3 and 0.8 < grey[mask == 1].std() < 1.0
+
+
+def test_scores_are_each_gesture_logit_minus_the_none_logit_and_predict_thresholds_them():
+    clf = _random_cnn(threshold=0.5)
+    X = np.random.default_rng(2).integers(0, 256, (20, 256)).astype(np.float32)
+    z = clf.logits(X)
+    s = clf.scores(X)
+    assert list(clf.gestures_) == ["negative", "neutral", "positive", "punishment", "reward"]
+    np.testing.assert_allclose(s, z[:, [0, 1, 3, 4, 5]] - z[:, [2]], rtol=1e-6)
+    expect = np.where(s.max(1) >= 0.5, clf.gestures_[s.argmax(1)], "none")
+    assert clf.predict(X).tolist() == expect.tolist()
+
+
+def _cnn_model(synth_model, clf):
+    side = clf.window_shape_[0]
+    from dataclasses import replace
+    config = replace(synth_model.config, window_side=side)
+    desc = PixelWindow(window_shape=(side, side)).fit(np.zeros((1, side * side)))
+    return GestureModel(config, desc, clf, {"classifier": "cnn"})
+
+
+def test_a_cnn_model_file_holds_only_arrays_and_reloads_to_the_same_scores(synth_model, tmp_path):
+    clf = _random_cnn(side=synth_model.config.window_side)
+    path = save_model(_cnn_model(synth_model, clf), tmp_path / "cnn")
+    with np.load(path, allow_pickle=False) as z:
+        assert "coef" not in z.files and {"cnn.conv1.w", "cnn.out.b", "classes"} <= set(z.files)
+    m = load_model(path)
+    assert isinstance(m.classifier, WindowCNN) and isinstance(m.descriptor, PixelWindow)
+    X = np.random.default_rng(3).integers(0, 256, (5, m.descriptor.n_output_features)).astype(np.float32)
+    np.testing.assert_array_equal(m.classifier.scores(X), clf.scores(X))
+    assert m.classifier.channels == clf.channels and m.classifier.threshold == clf.threshold
+
+
+def test_a_cnn_model_with_a_weight_of_the_wrong_shape_names_the_array(synth_model, tmp_path):
+    clf = _random_cnn(side=synth_model.config.window_side)
+    path = save_model(_cnn_model(synth_model, clf), tmp_path / "cnn")
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["cnn.dense.w"] = arrays["cnn.dense.w"][:-1]
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    with pytest.raises(ValueError, match=r"cnn: damaged gesture model .*'cnn\.dense\.w'.*shape"):
+        load_model(path)
+    header = json.loads(arrays["header"].tobytes())
+    header["classifier"]["channels"] = [4, 4]
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    with pytest.raises(ValueError, match="damaged gesture model.*channels"):
+        load_model(path)
+
+
+def test_the_recogniser_runs_a_cnn_model_on_a_clip(synth_model, synth_clips):
+    from handcoach.datasets import list_clips
+
+    clf = _random_cnn(side=synth_model.config.window_side, threshold=-50.0)  # any window is a gesture
+    rec = GestureRecognizer(_cnn_model(synth_model, clf))
+    clip = [c for c in list_clips(synth_clips) if c.annotation.segments][0]
+    events = [ev for _, t, frame in clip.frames() for ev in rec.process(frame, t)]
+    assert events and all(ev.gesture in clf.gestures_ for ev in events)
+
+
+def test_training_without_pytorch_says_how_to_install_it(monkeypatch):
+    monkeypatch.setitem(sys.modules, "torch", None)  # import torch raises ImportError
+    X = np.zeros((4, 64), np.float32)
+    with pytest.raises(ImportError, match="needs PyTorch.*download.pytorch.org/whl/cpu"):
+        WindowCNN(epochs=1).fit(X, ["a", "b", "a", "b"])
+    assert "Running a trained CNN model does not need it" in TORCH_MISSING
+
+
+@pytest.mark.parametrize("bad, field", [({"channels": (4, 4)}, "channels"), ({"epochs": 0}, "epochs"),
+                                        ({"learning_rate": float("nan")}, "learning_rate")])
+def test_bad_cnn_settings_name_the_setting(bad, field):
+    with pytest.raises(ValueError, match=f"'{field}' parameter of WindowCNN"):
+        WindowCNN(**bad).fit(np.zeros((4, 64)), ["a", "b", "a", "b"])
+
+
+def test_windows_whose_sides_are_not_multiples_of_8_are_refused():
+    with pytest.raises(ValueError, match="multiples of 8"):
+        WindowCNN().fit(np.zeros((4, 100)), ["a", "b", "a", "b"])
+
+
+def test_an_exported_network_gives_the_logits_of_the_torch_network():
+    torch = pytest.importorskip("torch")
+    from handcoach.gestures import _cnn_torch
+
+    torch.manual_seed(0)
+    net = _cnn_torch._network(torch, (4, 8, 8), 16, (16, 16), 6)
+    for norm in net.norms:  # batch norms that are not the identity, to test their folding
+        norm.running_mean.uniform_(-0.5, 0.5)
+        norm.running_var.uniform_(0.5, 2.0)
+        norm.weight.data.uniform_(0.5, 1.5)
+        norm.bias.data.uniform_(-0.2, 0.2)
+    net.eval()
+    X = np.random.default_rng(4).integers(0, 256, (6, 256)).astype(np.float32)
+    inp = window_inputs(X, (16, 16))
+    with torch.no_grad():
+        ref = net(torch.from_numpy(np.ascontiguousarray(inp.transpose(0, 3, 1, 2)))).numpy()
+    np.testing.assert_allclose(forward(_cnn_torch.export(net, (16, 16)), inp), ref, rtol=1e-4, atol=1e-5)
+
+
+def test_the_cnn_learns_to_tell_two_drawn_shapes_apart():
+    pytest.importorskip("torch")
+    rng = np.random.default_rng(5)
+    X, y = [], []
+    for i in range(240):
+        w = np.zeros((16, 16), np.float32)
+        lab = ["bar", "square", "none"][i % 3]
+        r, c = rng.integers(2, 6, 2)
+        if lab == "bar":
+            w[r:r + 9, c + 3:c + 6] = rng.uniform(80, 200)
+        elif lab == "square":
+            w[r:r + 7, c:c + 7] = rng.uniform(80, 200)
+        else:
+            w[:] = rng.uniform(1, 255, (16, 16)) * (rng.random((16, 16)) < 0.1)
+        X.append(w.ravel())
+        y.append(lab)
+    X, y = np.asarray(X), np.asarray(y)
+    clf = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=15, batch_size=16, random_state=0).fit(X[:180], y[:180])
+    assert list(clf.gestures_) == ["bar", "square"]
+    assert np.mean(clf.predict(X[180:]) == y[180:]) >= 0.9
