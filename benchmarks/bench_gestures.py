@@ -5,7 +5,9 @@ Ours: ROI at a working resolution (160 px wide) with a running-average backgroun
 colour edges there too, filterpy Kalman, LBP on a 48x48 window with one bincount for all cells,
 the five SVMs as one matrix product, no classification while nothing is tracked.
 Straightforward: the same stages at full resolution with OpenCV's MOG2 for both branches,
-LBP on a 64x64 window with a histogram per cell, scikit-learn's validated ``decision_function``.
+LBP on a 64x64 window with a histogram per cell, scikit-learn's validated ``decision_function``
+(with a CNN model, ``train-gestures --classifier cnn``: its layers by one cv2.filter2D per channel
+pair, against our im2col matrix products).
 
 Run (one core):
     python benchmarks/bench_gestures.py                 # 320x240 and 640x480, 300 rendered frames
@@ -88,9 +90,12 @@ class Straightforward:
         self.kf.R *= 4.0
         self.kf.Q *= 10.0
         self.clf = model.classifier
+        self.side = model.descriptor.window_shape_[0]
+        self.cnn = hasattr(model.classifier, "weights_")
+        if self.cnn:
+            return
         self.grid = model.descriptor.grid
         self.P, self.R, self.method = model.descriptor.P, model.descriptor.R, model.descriptor.method
-        self.side = model.descriptor.window_shape_[0]
         self.hog_cell = int(getattr(model.descriptor, "hog_cell", 0))
         self.ternary = float(getattr(model.descriptor, "ternary", 0.0))
         if self.ternary:
@@ -111,6 +116,29 @@ class Straightforward:
             up |= (nb - img >= self.ternary).astype(np.int64) << i
             lo |= (img - nb >= self.ternary).astype(np.int64) << i
         return [self.table[up], self.table[lo]]
+
+    def _cnn(self, win):
+        """The CNN's layers the obvious way: one cv2.filter2D per input/output channel pair."""
+        from handcoach.gestures.cnn import window_inputs
+
+        x = window_inputs(win.reshape(1, -1), win.shape)[0]  # h, w, 2
+        wts = self.clf.weights_
+        for name in ("conv1", "conv2", "conv3"):
+            w, b = wts[f"{name}.w"], wts[f"{name}.b"]
+            c_in = x.shape[2]
+            k = int(round((w.shape[0] / c_in) ** 0.5))
+            kern = w.reshape(k, k, c_in, -1).transpose(3, 2, 0, 1)  # (out, in, ky, kx)
+            y = np.empty(x.shape[:2] + (kern.shape[0],), np.float32)
+            for o in range(kern.shape[0]):
+                acc = np.full(x.shape[:2], b[o], np.float32)
+                for c in range(c_in):
+                    acc += cv2.filter2D(np.ascontiguousarray(x[:, :, c]), -1, kern[o, c],
+                                        borderType=cv2.BORDER_CONSTANT)
+                y[:, :, o] = acc
+            y = np.maximum(y, 0)
+            x = y.reshape(y.shape[0] // 2, 2, y.shape[1] // 2, 2, -1).max(axis=(1, 3))
+        h = np.maximum(x.reshape(-1) @ wts["dense.w"] + wts["dense.b"], 0)
+        return h @ wts["out.w"] + wts["out.b"]
 
     def __call__(self, frame):
         from skimage.feature import local_binary_pattern
@@ -138,6 +166,8 @@ class Straightforward:
             win = cv2.resize(grey, (self.side, self.side))
             m = cv2.resize(mask, (self.side, self.side))
             win[m == 0] = 0
+            if self.cnn:
+                return self._cnn(win)
             if self.ternary:
                 all_codes = self._ternary_codes(win)
             else:

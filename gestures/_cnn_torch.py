@@ -98,7 +98,7 @@ def export(net, window_shape) -> dict:
         eps = net.norms[i].eps
         s = g / np.sqrt(var + eps)
         cw = cw * s[:, None, None, None]
-        w[f"{name}.w"] = cw.reshape(cw.shape[0], -1).T  # (c_in * k * k, c_out): im2col's order
+        w[f"{name}.w"] = cw.transpose(2, 3, 1, 0).reshape(-1, cw.shape[0])  # (ky, kx, c_in) rows: im2col's order
         w[f"{name}.b"] = (cb - mean) * s + beta
     dw = with_torch["dense.weight"]  # (hidden, c * h * w) over NCHW; forward flattens NHWC
     c3 = net.convs[2].out_channels

@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 from sklearn.base import BaseEstimator, ClassifierMixin, TransformerMixin
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
@@ -68,14 +67,20 @@ def window_inputs(X, window_shape) -> np.ndarray:
 
 
 def _conv(x, w, b):
-    """Same-padded convolution of NHWC ``x`` with ``w`` ``(k*k*c_in, c_out)`` (im2col, one matmul)."""
+    """Same-padded convolution of NHWC ``x`` with ``w`` ``(k*k*c_in, c_out)``, rows in (ky, kx,
+    c_in) order: im2col by k*k slice copies, then one matrix product."""
     n, h, wd, c = x.shape
     k = math.isqrt(w.shape[0] // c)
     p = k // 2
-    xp = np.pad(x, ((0, 0), (p, p), (p, p), (0, 0)))
-    cols = sliding_window_view(xp, (k, k), axis=(1, 2))  # n, h, w, c, k, k
-    cols = cols.reshape(n * h * wd, c * k * k)
-    return (cols @ w + b).reshape(n, h, wd, -1)
+    xp = np.zeros((n, h + 2 * p, wd + 2 * p, c), np.float32)
+    xp[:, p:p + h, p:p + wd] = x
+    cols = np.empty((n, h, wd, k, k, c), np.float32)
+    for dy in range(k):
+        for dx in range(k):
+            cols[:, :, :, dy, dx, :] = xp[:, dy:dy + h, dx:dx + wd, :]
+    out = cols.reshape(n * h * wd, k * k * c) @ w
+    out += b
+    return out.reshape(n, h, wd, -1)
 
 
 def _relu_pool(x):

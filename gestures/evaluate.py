@@ -36,7 +36,7 @@ import numpy as np
 from handcoach.gestures.pipeline import GestureRecognizer
 from handcoach.gestures.roi import box_iou
 
-__all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "match_segments", "evaluate",
+__all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "CNN_OPERATING_THRESHOLDS", "match_segments", "evaluate",
            "summarise", "by_groups", "operating_points"]
 
 PRE_MARGIN_S = 0.2
@@ -44,6 +44,8 @@ POST_MARGIN_S = 0.3
 LABELS = ("positive", "negative", "reward", "punishment", "neutral", "none")
 OPERATING_THRESHOLDS = (-0.25, 0.0, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0, 1.25, 1.5)
 """The "none" thresholds of the operating points (the model's own is added)."""
+CNN_OPERATING_THRESHOLDS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0)
+"""Those of a CNN model (`WindowCNN`: a gesture's logit minus the none logit)."""
 
 
 def match_segments(segments, events, fps):
@@ -135,11 +137,15 @@ def _clip_run(recognizer, clip):
     }
 
 
-def operating_points(model, clips, runs, thresholds=OPERATING_THRESHOLDS) -> list:
+def operating_points(model, clips, runs, thresholds=None) -> list:
     """Detection and false alarms at other "none" thresholds: ``model``'s hold decoder replayed
     on the track scores ``runs`` recorded (see the module's docstring). One dict per threshold
-    (ascending; the model's own included and marked ``"model": True``)."""
+    (ascending; the model's own included and marked ``"model": True``); ``thresholds`` None:
+    `OPERATING_THRESHOLDS`, or `CNN_OPERATING_THRESHOLDS` for a CNN model."""
     from handcoach.gestures.pipeline import make_decoder
+
+    if thresholds is None:
+        thresholds = CNN_OPERATING_THRESHOLDS if hasattr(model.classifier, "weights_") else OPERATING_THRESHOLDS
 
     config = model.config
     own = float(model.classifier.threshold)
@@ -323,7 +329,8 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
         "iou_frames": len(trk),
         "fps": frames / secs if secs > 0 else None,
         "frames": frames,
-        "model": {"C": model.info.get("C"), "threshold": float(model.classifier.threshold)},
+        "model": {"classifier": model.info.get("classifier", "svm"), "C": model.info.get("C"),
+                  "threshold": float(model.classifier.threshold)},
         "operating_points": operating_points(model, clips, runs),
     })
     conditions = {}

@@ -33,7 +33,7 @@ def _reference_forward(weights, x):
         w, b = weights[f"{name}.w"], weights[f"{name}.b"]
         n, h, wd, c = x.shape
         k = int(round((w.shape[0] / c) ** 0.5))
-        kern = w.T.reshape(-1, c, k, k)  # (out, in, ky, kx)
+        kern = w.reshape(k, k, c, -1).transpose(3, 2, 0, 1)  # rows (ky, kx, in) -> (out, in, ky, kx)
         p = k // 2
         xp = np.pad(x, ((0, 0), (p, p), (p, p), (0, 0)))
         y = np.zeros((n, h, wd, kern.shape[0]))
