@@ -121,22 +121,21 @@ class Straightforward:
         """The CNN's layers the obvious way: one cv2.filter2D per input/output channel pair."""
         from handcoach.gestures.cnn import window_inputs
 
-        x = window_inputs(win.reshape(1, -1), win.shape)[0]  # h, w, 2
+        x = window_inputs(win.reshape(1, -1), win.shape)[0]  # 2, h, w
         wts = self.clf.weights_
         for name in ("conv1", "conv2", "conv3"):
             w, b = wts[f"{name}.w"], wts[f"{name}.b"]
-            c_in = x.shape[2]
-            k = int(round((w.shape[0] / c_in) ** 0.5))
-            kern = w.reshape(k, k, c_in, -1).transpose(3, 2, 0, 1)  # (out, in, ky, kx)
-            y = np.empty(x.shape[:2] + (kern.shape[0],), np.float32)
+            c_in = x.shape[0]
+            k = int(round((w.shape[1] / c_in) ** 0.5))
+            kern = w.reshape(-1, c_in, k, k)  # (out, in, ky, kx)
+            y = np.empty((kern.shape[0],) + x.shape[1:], np.float32)
             for o in range(kern.shape[0]):
-                acc = np.full(x.shape[:2], b[o], np.float32)
+                acc = np.full(x.shape[1:], b[o], np.float32)
                 for c in range(c_in):
-                    acc += cv2.filter2D(np.ascontiguousarray(x[:, :, c]), -1, kern[o, c],
-                                        borderType=cv2.BORDER_CONSTANT)
-                y[:, :, o] = acc
+                    acc += cv2.filter2D(x[c], -1, kern[o, c], borderType=cv2.BORDER_CONSTANT)
+                y[o] = acc
             y = np.maximum(y, 0)
-            x = y.reshape(y.shape[0] // 2, 2, y.shape[1] // 2, 2, -1).max(axis=(1, 3))
+            x = y.reshape(y.shape[0], y.shape[1] // 2, 2, y.shape[2] // 2, 2).max(axis=(2, 4))
         h = np.maximum(x.reshape(-1) @ wts["dense.w"] + wts["dense.b"], 0)
         return h @ wts["out.w"] + wts["out.b"]
 

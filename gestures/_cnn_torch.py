@@ -52,14 +52,14 @@ def _augment(torch, x, gen):
 
 
 def train(est, inputs: np.ndarray, y: np.ndarray, n_classes: int, torch) -> dict:
-    """Fit the network of ``est`` (a `WindowCNN`) on ``inputs`` (n, h, w, 2) and class indices
+    """Fit the network of ``est`` (a `WindowCNN`) on ``inputs`` (n, 2, h, w) and class indices
     ``y``; returns its weights in `cnn.forward`'s layout."""
     from tqdm.auto import tqdm
 
     torch.manual_seed(int(est.random_state))
     gen = torch.Generator().manual_seed(int(est.random_state))
     net = _network(torch, tuple(est.channels), int(est.hidden), est.window_shape_, n_classes)
-    X = torch.from_numpy(np.ascontiguousarray(inputs.transpose(0, 3, 1, 2)))
+    X = torch.from_numpy(np.ascontiguousarray(inputs))
     Y = torch.from_numpy(y.astype(np.int64))
     counts = np.bincount(y, minlength=n_classes).astype(np.float64)
     weight = torch.tensor(len(y) / (n_classes * np.maximum(counts, 1)), dtype=torch.float32)
@@ -90,22 +90,16 @@ def train(est, inputs: np.ndarray, y: np.ndarray, n_classes: int, torch) -> dict
 def export(net, window_shape) -> dict:
     """The weights of a trained `_network` in `cnn.forward`'s layout (batch norms folded)."""
     w = {}
-    with_torch = {k: v.detach().cpu().numpy().astype(np.float64) for k, v in net.state_dict().items()}
+    t = {k: v.detach().cpu().numpy().astype(np.float64) for k, v in net.state_dict().items()}
     for i, name in enumerate(("conv1", "conv2", "conv3")):
-        cw, cb = with_torch[f"convs.{i}.weight"], with_torch[f"convs.{i}.bias"]
-        g, beta = with_torch[f"norms.{i}.weight"], with_torch[f"norms.{i}.bias"]
-        mean, var = with_torch[f"norms.{i}.running_mean"], with_torch[f"norms.{i}.running_var"]
-        eps = net.norms[i].eps
-        s = g / np.sqrt(var + eps)
-        cw = cw * s[:, None, None, None]
-        w[f"{name}.w"] = cw.transpose(2, 3, 1, 0).reshape(-1, cw.shape[0])  # (ky, kx, c_in) rows: im2col's order
+        cw, cb = t[f"convs.{i}.weight"], t[f"convs.{i}.bias"]
+        g, beta = t[f"norms.{i}.weight"], t[f"norms.{i}.bias"]
+        mean, var = t[f"norms.{i}.running_mean"], t[f"norms.{i}.running_var"]
+        s = g / np.sqrt(var + net.norms[i].eps)
+        w[f"{name}.w"] = (cw * s[:, None, None, None]).reshape(cw.shape[0], -1)  # (c_out, c_in*k*k)
         w[f"{name}.b"] = (cb - mean) * s + beta
-    dw = with_torch["dense.weight"]  # (hidden, c * h * w) over NCHW; forward flattens NHWC
-    c3 = net.convs[2].out_channels
-    h8, w8 = window_shape[0] // 8, window_shape[1] // 8
-    dw = dw.reshape(dw.shape[0], c3, h8, w8).transpose(0, 2, 3, 1).reshape(dw.shape[0], -1)
-    w["dense.w"] = dw.T
-    w["dense.b"] = with_torch["dense.bias"]
-    w["out.w"] = with_torch["out.weight"].T
-    w["out.b"] = with_torch["out.bias"]
+    w["dense.w"] = t["dense.weight"].T  # NCHW flattened, as forward flattens
+    w["dense.b"] = t["dense.bias"]
+    w["out.w"] = t["out.weight"].T
+    w["out.b"] = t["out.bias"]
     return {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in w.items()}

@@ -56,41 +56,45 @@ def _window_shape(n_features, window_shape):
 
 def window_inputs(X, window_shape) -> np.ndarray:
     """Flattened windows ``(n, h*w)`` (grey levels, 0 = background) -> network input
-    ``(n, h, w, 2)`` float32: grey standardised over the non-zero pixels, and the mask."""
+    ``(n, 2, h, w)`` float32: grey standardised over the non-zero pixels, and the mask."""
     h, w = window_shape
     x = np.asarray(X, dtype=np.float32).reshape(-1, h, w)
     m = (x > 0).astype(np.float32)
     n = m.sum(axis=(1, 2), keepdims=True) + 1e-3
     mu = (x * m).sum(axis=(1, 2), keepdims=True) / n
     sd = np.sqrt((((x - mu) ** 2) * m).sum(axis=(1, 2), keepdims=True) / n) + 5.0
-    return np.stack([(x - mu) / sd * m, m], axis=-1)
+    return np.stack([(x - mu) / sd * m, m], axis=1)
 
 
 def _conv(x, w, b):
-    """Same-padded convolution of NHWC ``x`` with ``w`` ``(k*k*c_in, c_out)``, rows in (ky, kx,
-    c_in) order: im2col by k*k slice copies, then one matrix product."""
-    n, h, wd, c = x.shape
-    k = math.isqrt(w.shape[0] // c)
+    """Same-padded convolution of NCHW ``x`` with ``w`` ``(c_out, c_in*k*k)`` (PyTorch's order of
+    a kernel's values): im2col by k*k slice copies, then one matrix product per window."""
+    n, c, h, wd = x.shape
+    k = math.isqrt(w.shape[1] // c)
     p = k // 2
-    xp = np.zeros((n, h + 2 * p, wd + 2 * p, c), np.float32)
-    xp[:, p:p + h, p:p + wd] = x
-    cols = np.empty((n, h, wd, k, k, c), np.float32)
+    xp = np.zeros((n, c, h + 2 * p, wd + 2 * p), np.float32)
+    xp[:, :, p:p + h, p:p + wd] = x
+    cols = np.empty((n, c, k, k, h, wd), np.float32)
     for dy in range(k):
         for dx in range(k):
-            cols[:, :, :, dy, dx, :] = xp[:, dy:dy + h, dx:dx + wd, :]
-    out = cols.reshape(n * h * wd, k * k * c) @ w
-    out += b
-    return out.reshape(n, h, wd, -1)
+            cols[:, :, dy, dx] = xp[:, :, dy:dy + h, dx:dx + wd]
+    out = np.matmul(w, cols.reshape(n, c * k * k, h * wd))
+    out += b[:, None]
+    return out.reshape(n, -1, h, wd)
 
 
 def _relu_pool(x):
-    n, h, w, c = x.shape
-    x = x.reshape(n, h // 2, 2, w // 2, 2, c).max(axis=(2, 4))
-    return np.maximum(x, 0.0, out=x)
+    """2 x 2 max pooling, then ReLU (they commute), by pairwise maxima (a reduction over two
+    axes at once is twenty times slower in numpy)."""
+    n, c, h, w = x.shape
+    y = x.reshape(n, c, h // 2, 2, w)
+    y = np.maximum(y[:, :, :, 0], y[:, :, :, 1]).reshape(n, c, h // 2, w // 2, 2)
+    y = np.maximum(y[..., 0], y[..., 1])
+    return np.maximum(y, 0.0, out=y)
 
 
 def forward(weights: dict, inputs: np.ndarray) -> np.ndarray:
-    """Logits ``(n, n_classes)`` of the network ``weights`` on ``inputs`` ``(n, h, w, 2)``."""
+    """Logits ``(n, n_classes)`` of the network ``weights`` on ``inputs`` ``(n, 2, h, w)``."""
     x = inputs
     for name in LAYERS[:3]:
         x = _relu_pool(_conv(x, weights[f"{name}.w"], weights[f"{name}.b"]))
@@ -100,14 +104,15 @@ def forward(weights: dict, inputs: np.ndarray) -> np.ndarray:
 
 
 def weight_shapes(channels, hidden, window_shape, n_classes) -> dict:
-    """The shape every array of `WindowCNN.weights_` must have."""
+    """The shape every array of `WindowCNN.weights_` must have (PyTorch's layout, the dense
+    layers transposed: ``x @ w``)."""
     c1, c2, c3 = channels
     h, w = window_shape
     shapes = {}
     for name, k, cin, cout in zip(LAYERS, _KERNELS, (2, c1, c2), (c1, c2, c3)):
-        shapes[f"{name}.w"] = (k * k * cin, cout)
+        shapes[f"{name}.w"] = (cout, cin * k * k)
         shapes[f"{name}.b"] = (cout,)
-    shapes["dense.w"] = ((h // 8) * (w // 8) * c3, hidden)
+    shapes["dense.w"] = (c3 * (h // 8) * (w // 8), hidden)
     shapes["dense.b"] = (hidden,)
     shapes["out.w"] = (hidden, n_classes)
     shapes["out.b"] = (n_classes,)

@@ -44,7 +44,7 @@ POST_MARGIN_S = 0.3
 LABELS = ("positive", "negative", "reward", "punishment", "neutral", "none")
 OPERATING_THRESHOLDS = (-0.25, 0.0, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0, 1.25, 1.5)
 """The "none" thresholds of the operating points (the model's own is added)."""
-CNN_OPERATING_THRESHOLDS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0)
+CNN_OPERATING_THRESHOLDS = (0.0, 2.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 12.0, 14.0)
 """Those of a CNN model (`WindowCNN`: a gesture's logit minus the none logit)."""
 
 

@@ -86,7 +86,7 @@ class TrainConfig:
     in place of `threshold_grid`)."""
     cnn: dict = field(default_factory=dict)
     """Keyword parameters of `WindowCNN` (channels, hidden, epochs, ...)."""
-    cnn_threshold_grid: tuple = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    cnn_threshold_grid: tuple = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 12.0)
     """Candidate "none" thresholds of a CNN: its gesture's logit minus the none logit (2.2: the
     gesture nine times as likely as no gesture)."""
 
@@ -357,8 +357,8 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
             log(f"note: {thr:g} is the strictest threshold tried; a stricter one may do better still "
                 f"(fewer false alarms, fewer detections): `evaluate-gestures` prints the operating "
                 f"points on clips of yours, and `evaluate-gestures ... --threshold T --save-model M` keeps "
-                f"the one you choose (a stricter model reads fewer of a teacher's corrections: on "
-                f"the renders, 0.75 taught COACH through the camera worse than 0.5; README)")
+                f"the one you choose" + ("" if cnn else " (a stricter model reads fewer of a teacher's "
+                f"corrections: on the renders, 0.75 taught COACH through the camera worse than 0.5; README)"))
     else:
         setting, thr = settings[0], threshold_grid[0]
     classifier = make(setting, thr).fit(X, y)

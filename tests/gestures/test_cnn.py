@@ -28,21 +28,22 @@ def _random_cnn(seed=0, side=16, channels=(4, 4, 8), hidden=8, threshold=0.0):
 
 
 def _reference_forward(weights, x):
-    """Plain loops: same-padded cross-correlation, ReLU, 2x2 max pool; dense layers."""
+    """Plain loops: same-padded cross-correlation, ReLU, 2x2 max pool; dense layers (NCHW)."""
     for name in ("conv1", "conv2", "conv3"):
         w, b = weights[f"{name}.w"], weights[f"{name}.b"]
-        n, h, wd, c = x.shape
-        k = int(round((w.shape[0] / c) ** 0.5))
-        kern = w.reshape(k, k, c, -1).transpose(3, 2, 0, 1)  # rows (ky, kx, in) -> (out, in, ky, kx)
+        n, c, h, wd = x.shape
+        k = int(round((w.shape[1] / c) ** 0.5))
+        kern = w.reshape(-1, c, k, k)  # (out, in, ky, kx)
         p = k // 2
-        xp = np.pad(x, ((0, 0), (p, p), (p, p), (0, 0)))
-        y = np.zeros((n, h, wd, kern.shape[0]))
+        xp = np.pad(x, ((0, 0), (0, 0), (p, p), (p, p)))
+        y = np.zeros((n, kern.shape[0], h, wd))
         for i in range(h):
             for j in range(wd):
-                patch = xp[:, i:i + k, j:j + k, :]  # n, ky, kx, c
-                y[:, i, j, :] = np.einsum("nyxc,ocyx->no", patch, kern) + b
+                patch = xp[:, :, i:i + k, j:j + k]  # n, c, ky, kx
+                y[:, :, i, j] = np.einsum("ncyx,ocyx->no", patch, kern) + b
         y = np.maximum(y, 0)
-        x = y.reshape(n, h // 2, 2, wd // 2, 2, -1).max(axis=(2, 4))
+        x = np.array([[[[y[m, o, 2 * i:2 * i + 2, 2 * j:2 * j + 2].max() for j in range(wd // 2)]
+                        for i in range(h // 2)] for o in range(y.shape[1])] for m in range(n)])
     x = np.maximum(x.reshape(len(x), -1) @ weights["dense.w"] + weights["dense.b"], 0)
     return x @ weights["out.w"] + weights["out.b"]
 
@@ -60,7 +61,7 @@ def test_window_inputs_standardise_the_hand_and_keep_the_background_zero():
     X = np.zeros((1, 64), np.float32)
     X[0, 10:30] = np.linspace(50, 200, 20)
     inp = window_inputs(X, (8, 8))
-    grey, mask = inp[0, ..., 0].ravel(), inp[0, ..., 1].ravel()
+    grey, mask = inp[0, 0].ravel(), inp[0, 1].ravel()
     assert mask.sum() == 20 and np.all(grey[mask == 0] == 0)
     assert abs(grey[mask == 1].mean()) < 1e-3 and 0.8 < grey[mask == 1].std() < 1.0
 
@@ -160,7 +161,7 @@ def test_an_exported_network_gives_the_logits_of_the_torch_network():
     X = np.random.default_rng(4).integers(0, 256, (6, 256)).astype(np.float32)
     inp = window_inputs(X, (16, 16))
     with torch.no_grad():
-        ref = net(torch.from_numpy(np.ascontiguousarray(inp.transpose(0, 3, 1, 2)))).numpy()
+        ref = net(torch.from_numpy(inp)).numpy()
     np.testing.assert_allclose(forward(_cnn_torch.export(net, (16, 16)), inp), ref, rtol=1e-4, atol=1e-5)
 
 
