@@ -34,3 +34,20 @@ def synth_model(synth_clips):
 
     config = TrainConfig(C_grid=(0.1, 1.0), threshold_grid=(-0.25, 0.0), n_splits=2)
     return train_model(list_clips(synth_clips), config, progress=False, log=lambda *a: None)
+
+
+class _NoTorch:
+    """A meta-path finder under which `import torch` fails as it does where PyTorch is not installed."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name == "torch" or name.startswith("torch."):
+            raise ImportError(f"No module named {name!r} (hidden by the test)")
+        return None
+
+
+@pytest.fixture
+def no_torch(monkeypatch):
+    """PyTorch as if it were not installed (whether or not it is)."""
+    for name in [m for m in sys.modules if m == "torch" or m.startswith("torch.")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setattr(sys, "meta_path", [_NoTorch(), *sys.meta_path])

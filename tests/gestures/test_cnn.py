@@ -1,7 +1,6 @@
 """The opt-in CNN classifier: numpy forward pass, model files, the pipeline, and (with PyTorch
 installed) training and the export of a trained network."""
 import json
-import sys
 
 import numpy as np
 import pytest
@@ -126,8 +125,7 @@ def test_the_recogniser_runs_a_cnn_model_on_a_clip(synth_model, synth_clips):
     assert events and all(ev.gesture in clf.gestures_ for ev in events)
 
 
-def test_training_without_pytorch_says_how_to_install_it(monkeypatch):
-    monkeypatch.setitem(sys.modules, "torch", None)  # import torch raises ImportError
+def test_training_without_pytorch_says_how_to_install_it(no_torch):
     X = np.zeros((4, 64), np.float32)
     with pytest.raises(ImportError, match="needs PyTorch.*download.pytorch.org/whl/cpu"):
         WindowCNN(epochs=1).fit(X, ["a", "b", "a", "b"])

@@ -133,3 +133,37 @@ def test_a_ternary_threshold_out_of_range_is_a_one_line_error(synth_clips, tmp_p
     err = capsys.readouterr().err
     assert "--ternary must be in [0, 256)" in err and "Got -2" in err
     assert not (tmp_path / "m").exists()
+
+
+def test_train_gestures_cnn_without_pytorch_says_how_to_install_it_and_writes_nothing(synth_clips, tmp_path,
+                                                                                      capsys, no_torch):
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--quiet", "--classifier", "cnn"]) == 2
+    assert "needs PyTorch" in capsys.readouterr().err
+    assert not model.exists()
+
+
+def test_train_gestures_epochs_is_refused_without_the_cnn(synth_clips, tmp_path, capsys):
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--epochs", "3"]) == 2
+    assert "--epochs is a setting of --classifier cnn" in capsys.readouterr().err
+
+
+def test_train_gestures_cnn_writes_a_cnn_model_that_evaluate_gestures_runs(synth_clips, tmp_path, capsys):
+    import pytest
+
+    pytest.importorskip("torch")
+    from handcoach.gestures import load_model
+    from handcoach.gestures.cnn import WindowCNN
+
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet",
+                 "--classifier", "cnn", "--epochs", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "chosen: threshold=" in out and "C=" not in out
+    m = load_model(model)
+    assert isinstance(m.classifier, WindowCNN) and m.classifier.epochs == 3
+    report = tmp_path / "report"
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(report), "--quiet"]) == 0
+    r = json.loads((report / "report.json").read_text())
+    assert r["model"]["classifier"] == "cnn"
+    assert [p["threshold"] for p in r["operating_points"]][-1] == 14.0  # the CNN's logit scale
