@@ -19,10 +19,34 @@ from sklearn.svm import LinearSVC
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-__all__ = ["GestureSVMs"]
+__all__ = ["GestureSVMs", "ThresholdedNone"]
 
 
-class GestureSVMs(ClassifierMixin, BaseEstimator):
+class ThresholdedNone:
+    """The "none" decision that `GestureSVMs` and `cnn.WindowCNN` share: a gesture score per
+    gesture (``scores``), and "none" as a constant column at ``threshold``. A subclass names the
+    attribute that marks it fitted and the dtype its input is validated to."""
+
+    _fitted_attr = "coef_"
+    _dtype = np.float64
+
+    def _full_decision(self, X):
+        check_is_fitted(self, self._fitted_attr)
+        X = validate_data(self, X, reset=False, dtype=self._dtype)
+        s = self.scores(X)
+        D = np.empty((X.shape[0], len(self.classes_)))
+        D[:, self._gesture_cols] = s
+        if self._none_col is not None:
+            D[:, self._none_col] = self.threshold
+        return D
+
+    def predict(self, X):
+        """The gesture with the best score, or ``none_label`` when none reaches ``threshold``."""
+        D = self._full_decision(X)  # first: unfitted raises NotFittedError, not AttributeError
+        return self.classes_[np.argmax(D, axis=1)]
+
+
+class GestureSVMs(ThresholdedNone, ClassifierMixin, BaseEstimator):
     """One linear SVM per gesture plus a thresholded "none".
 
     Parameters
@@ -123,26 +147,11 @@ class GestureSVMs(ClassifierMixin, BaseEstimator):
         """Raw gesture scores ``(n, n_gestures)`` — the one matrix product (no validation)."""
         return X @ self._W + self.intercept_
 
-    def _full_decision(self, X):
-        check_is_fitted(self, "coef_")
-        X = validate_data(self, X, reset=False, dtype=np.float64)
-        s = self.scores(X)
-        D = np.empty((X.shape[0], len(self.classes_)))
-        D[:, self._gesture_cols] = s
-        if self._none_col is not None:
-            D[:, self._none_col] = self.threshold
-        return D
-
     def decision_function(self, X):
         """Per-class scores ``(n, n_classes)``; the none column is ``threshold``.
         For two classes, ``(n,)``: score of ``classes_[1]`` minus that of ``classes_[0]``."""
         D = self._full_decision(X)
         return D[:, 1] - D[:, 0] if len(self.classes_) == 2 else D
-
-    def predict(self, X):
-        """The gesture with the best score, or ``none_label`` when none reaches ``threshold``."""
-        D = self._full_decision(X)
-        return self.classes_[np.argmax(D, axis=1)]
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

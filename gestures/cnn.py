@@ -4,10 +4,14 @@ The paper reads the hand window through LBP histograms and one linear SVM per ge
 (`descriptor`, `classifier`); that pair is the default. `WindowCNN` is the opt-in alternative
 (``train-gestures --classifier cnn``): three 3 x 3/5 x 5 convolutions with max pooling and two
 dense layers, learnt from the windows' pixels with PyTorch, over the same tracked, background-
-blanked windows, behind the same decoder. Measured on held-out renders (issue 5; the 40 default
-training clips, five sets of other seeds, 245 segments in 11.1 minutes; the decoder replayed on
-the default recogniser's tracks): 7-10 points more of the gestures detected than the SVMs at the
-same false-alarm rate.
+blanked windows, behind the same decoder. Measured on held-out renders (issue 5: trained on the
+40 default clips, `evaluate-gestures` on five sets of other seeds, 245 segments in 11.1 minutes,
+pooled): at the threshold its cross-validation chose, 68.4 % of the gestures detected with 4.95
+false alarms per minute, against the SVMs' 66.5 % with 8.28; at equal false alarms between 2
+and 8 per minute 4-6 points more (at about 4 per minute 64.6 % against 60.7 %), about what the
+SVMs gain from five times the training clips; at 0.8 per minute 1 point. It costs speed: 0.56
+ms a window on one core against 0.1 for LBP and the SVMs (`benchmarks/bench_gestures.py`: 200
+frames/s at 320x240 and 163 at 640x480 for the whole pipeline, against 356 and 245).
 
 Training needs PyTorch (``pip install 'handcoach[cnn]'``, see README); running a trained model
 does not: its weights are plain arrays (batch norms folded into the convolutions) and the
@@ -27,6 +31,8 @@ import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin, TransformerMixin
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
+
+from handcoach.gestures.classifier import ThresholdedNone
 
 __all__ = ["PixelWindow", "WindowCNN", "LAYERS", "forward", "window_inputs"]
 
@@ -149,7 +155,7 @@ class PixelWindow(TransformerMixin, BaseEstimator):
         return np.asarray(window, dtype=np.float32).reshape(-1)
 
 
-class WindowCNN(ClassifierMixin, BaseEstimator):
+class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
     """A convolutional network over hand windows, with a thresholded "none" like `GestureSVMs`.
 
     Parameters
@@ -184,6 +190,9 @@ class WindowCNN(ClassifierMixin, BaseEstimator):
     weights_ : dict of str -> float32 ndarray
         `LAYERS`' weights and biases, batch norms folded in (see `weight_shapes`).
     """
+
+    _fitted_attr = "weights_"
+    _dtype = np.float32
 
     def __init__(self, channels=(16, 32, 64), hidden=128, epochs=12, batch_size=128, learning_rate=3e-3,
                  weight_decay=1e-4, augment=True, threshold=0.0, none_label="none", window_shape=None,
@@ -261,20 +270,6 @@ class WindowCNN(ClassifierMixin, BaseEstimator):
         z = z - z.max(axis=1, keepdims=True)
         return z - np.log(np.exp(z).sum(axis=1, keepdims=True))
 
-    def _full_decision(self, X):
-        check_is_fitted(self, "weights_")
-        X = validate_data(self, X, reset=False, dtype=np.float32)
-        s = self.scores(X)
-        D = np.empty((X.shape[0], len(self.classes_)))
-        D[:, self._gesture_cols] = s
-        if self._none_col is not None:
-            D[:, self._none_col] = self.threshold
-        return D
-
     def decision_function(self, X):
         """Per-class scores ``(n, n_classes)``; the none column is ``threshold``."""
         return self._full_decision(X)
-
-    def predict(self, X):
-        """The gesture with the best score, or ``none_label`` when none reaches ``threshold``."""
-        return self.classes_[np.argmax(self._full_decision(X), axis=1)]

@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 
 NAME = "train-gestures"
-HELP = "train the gesture recogniser (LBP histograms + five SVMs) from annotated clip folders"
+HELP = "train the gesture recogniser (LBP histograms + five SVMs, or a CNN) from annotated clip folders"
 DESCRIPTION = """\
 Run the recogniser's ROI and tracking over every clip of CLIPS, cut hand windows at the
 annotated boxes (or the tracked ROI where a clip has no boxes) and "none" windows outside the
@@ -65,9 +65,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "little, as a tracker's box is (default 2; 0: the annotated box only)")
     parser.add_argument("--classifier", choices=("svm", "cnn"), default="svm",
                         help="'svm': LBP histograms and five linear SVMs (the paper's; default); 'cnn': a "
-                             "small convolutional network over the windows' pixels (7-10 points more "
-                             "detections at the same false alarms on held-out renders; needs PyTorch to "
-                             "train, not to run; about 8 CPU-minutes per fit on 40 clips, one per fold)")
+                             "small convolutional network over the windows' pixels (on held-out renders "
+                             "4-6 points more detections at equal false alarms, a slower pipeline; needs "
+                             "PyTorch to train, not to run; 17 min for 40 clips with --folds 2)")
     parser.add_argument("--epochs", type=int, default=None, metavar="N",
                         help="passes over the training windows of --classifier cnn (default 12)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random 'none' and jittered windows and solvers")
