@@ -362,7 +362,8 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     else:
         setting, thr = settings[0], threshold_grid[0]
     classifier = make(setting, thr).fit(X, y)
-    classifier.progress = False  # a loaded model has no bar either
+    if cnn:
+        classifier.progress = False  # a loaded model has no bar either
     info = {
         "clips": [str(c.path) for c in clips],
         "clip_windows": np.bincount(groups, minlength=len(clips)).tolist() if len(groups) else [0] * len(clips),
