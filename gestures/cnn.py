@@ -50,7 +50,10 @@ TORCH_MISSING = (
 
 def _window_shape(n_features, window_shape):
     if window_shape is not None:
-        return tuple(int(v) for v in window_shape)
+        h, w = (int(v) for v in window_shape)
+        if h * w != n_features:
+            raise ValueError(f"window_shape {(h, w)} holds {h * w} pixels but X has {n_features} values per row.")
+        return h, w
     side = math.isqrt(n_features)
     if side * side != n_features:
         raise ValueError(

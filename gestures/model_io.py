@@ -205,7 +205,7 @@ def load_model(path) -> GestureModel:
 
 def _load_cnn(path, header, arrays) -> GestureModel:
     """The `WindowCNN` model of `load_model` (its header and arrays already read)."""
-    from handcoach.gestures.cnn import LAYERS, PixelWindow, WindowCNN, weight_shapes
+    from handcoach.gestures.cnn import PixelWindow, WindowCNN, weight_shapes
 
     try:
         config = RecognizerConfig.from_dict(header["config"], where=str(path))
@@ -229,7 +229,6 @@ def _load_cnn(path, header, arrays) -> GestureModel:
                 got = "missing" if a is None else f"{a.dtype} {a.shape}"
                 raise ValueError(f"weights 'cnn.{name}' must be finite float32 of shape {shape}; got {got}")
             weights[name] = a
-        assert set(n.split(".")[0] for n in shapes) == set(LAYERS)
     except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{path}: damaged gesture model (CNN; {type(exc).__name__}: {exc}).") from None
     descriptor = PixelWindow(window_shape=window_shape)

@@ -144,6 +144,11 @@ def test_windows_whose_sides_are_not_multiples_of_8_are_refused():
         WindowCNN().fit(np.zeros((4, 100)), ["a", "b", "a", "b"])
 
 
+def test_a_window_shape_that_does_not_fit_the_rows_is_named():
+    with pytest.raises(ValueError, match=r"window_shape \(16, 16\) holds 256 pixels but X has 64"):
+        WindowCNN(window_shape=(16, 16)).fit(np.zeros((4, 64)), ["a", "b", "a", "b"])
+
+
 def test_an_exported_network_gives_the_logits_of_the_torch_network():
     torch = pytest.importorskip("torch")
     from handcoach.gestures import _cnn_torch
