@@ -471,13 +471,19 @@ class GestureRecognizer:
 
     def classify(self, window: np.ndarray) -> tuple[str, float, np.ndarray]:
         """Label, best score and all gesture scores of one normalised window."""
-        f = self._descriptor.describe(window)
-        s = self._classifier.scores(f[None, :])[0]
+        return self.classify_many([window])[0]
+
+    def classify_many(self, windows) -> list[tuple[str, float, np.ndarray]]:
+        """`classify` of several windows by one call of the classifier (a CNN's forward pass
+        costs less per window in a batch)."""
+        F = np.stack([self._descriptor.describe(w) for w in windows])
+        S = self._classifier.scores(F)
         if self._mask is not None:
-            s += self._mask  # s is this call's own array
-        i = int(np.argmax(s))
-        label = self._gestures[i] if s[i] >= self._threshold else self._classifier.none_label
-        return label, float(s[i]), s
+            S = S + self._mask
+        best = S.argmax(axis=1)
+        none = self._classifier.none_label
+        return [(self._gestures[i] if s[i] >= self._threshold else none, float(s[i]), s)
+                for i, s in zip(best.tolist(), S)]
 
     def process(self, frame: np.ndarray, t: float) -> list[GestureEvent]:
         """Process one frame at time ``t`` (seconds); returns the holds that started on it."""
@@ -488,19 +494,21 @@ class GestureRecognizer:
         seen = []  # (track_id, label, score) of every track, for per-track holds
         named_scores = []  # (track_id, named, score) of every track
         steady = self._steady
+        # Reusing a coasting track's last answer was measured worse (a hand that leaves keeps its
+        # gesture for max_missed frames: more false alarms); only an unchanged window keeps its
+        # answer. The changed ones are classified together.
+        fresh = []
         for tid, box, win in obs.tracks:
             prev = self._cache.get(tid)
-            # Reusing a coasting track's last answer was measured worse (a hand that leaves
-            # keeps its gesture for max_missed frames: more false alarms); only an unchanged
-            # window keeps its answer.
             if prev is not None and cv2.norm(win, prev[0], cv2.NORM_L1) <= self._reuse * win.size:
-                # the hand has not changed: same answer
-                label, score, named = prev[1], prev[2], prev[3]
-                cache[tid] = prev
+                cache[tid] = prev  # the hand has not changed: same answer
             else:
-                label, score, s = self.classify(win)
-                named = self._gestures[int(np.argmax(s))]
-                cache[tid] = (win, label, score, named)
+                fresh.append((tid, win))
+        if fresh:
+            for (tid, win), (label, score, s) in zip(fresh, self.classify_many([w for _, w in fresh])):
+                cache[tid] = (win, label, score, self._gestures[int(np.argmax(s))])
+        for tid, box, win in obs.tracks:
+            _, label, score, named = cache[tid]
             # a steady decoder thresholds runs of frames itself: it gets the name, not the label
             seen.append((tid, named if steady else label, score))
             named_scores.append((tid, named, score))

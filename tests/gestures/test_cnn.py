@@ -188,3 +188,25 @@ def test_the_cnn_learns_to_tell_two_drawn_shapes_apart():
     clf = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=15, batch_size=16, random_state=0).fit(X[:180], y[:180])
     assert list(clf.gestures_) == ["bar", "square"]
     assert np.mean(clf.predict(X[180:]) == y[180:]) >= 0.9
+
+
+@pytest.mark.parametrize("kind", ["svm", "cnn"])
+def test_windows_classified_together_get_each_windows_own_answer(kind, synth_model, synth_clips):
+    from handcoach.datasets import list_clips
+
+    model = synth_model
+    if kind == "cnn":
+        model = _cnn_model(synth_model, _random_cnn(side=synth_model.config.window_side, threshold=1.0))
+    rec = GestureRecognizer(model)
+    clip = [c for c in list_clips(synth_clips) if c.annotation.segments][0]
+    windows = [w for _, t, frame in clip.frames() for _, _, w in rec.finder(frame, t).tracks][:40]
+    assert len(windows) >= 10
+    together = rec.classify_many(windows)
+    labels = set()
+    for w, (label, score, s) in zip(windows, together):
+        label1, score1, s1 = rec.classify(w)
+        tol = 1e-5 * float(np.abs(s1).max())  # float32 sums in another order (a batch's matrix product)
+        assert label == label1 and score == pytest.approx(score1, abs=tol)
+        np.testing.assert_allclose(s, s1, rtol=0, atol=tol)
+        labels.add(label)
+    assert len(labels) >= 2  # not one answer for everything
