@@ -302,6 +302,11 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
     if not clips:
         raise ValueError("evaluate: no clips given.")
     by_split = {("meta." + f if not f.startswith("meta.") else f): by_groups(clips, f) for f in by}
+    folders = {}
+    for i, c in enumerate(clips):
+        folders.setdefault(str(c.path.parent), []).append(i)
+    if len(folders) > 1:  # several folders pooled: each one's figures too
+        by_split["folder"] = folders
     recognizer = GestureRecognizer(model)
     runs = []
     total = sum(c.n_frames for c in clips)
@@ -344,9 +349,9 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
         }
     report["conditions"] = conditions
     report["per_clip"] = [
-        {"clip": c.name, **{k: v for k, v in summarise([c], [r]).items()
-                            if k in ("segments", "mean_detection_rate", "false_alarms", "latency_median_s")}}
-        for c, r in zip(clips, runs)
+        {"clip": name, **{k: v for k, v in summarise([c], [r]).items()
+                          if k in ("segments", "mean_detection_rate", "false_alarms", "latency_median_s")}}
+        for name, c, r in zip(clip_names(clips), clips, runs)
     ]
     _write_report(Path(report_dir), clips, runs, report)
     log(headline(report))
@@ -362,6 +367,16 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
                 f"{'-' if fa is None else f'{fa:.2f}'}, latency median "
                 f"{'-' if lat is None else f'{lat:.2f} s'}")
     return report
+
+
+def clip_names(clips) -> list[str]:
+    """What the report calls each clip: its name, or ``folder/name`` where clips of several
+    folders share names (a render set's clips are all named clip000, clip001, ...)."""
+    names = [c.name for c in clips]
+    if len(set(names)) == len(names):
+        return names
+    names = [f"{c.path.parent.name}/{c.name}" for c in clips]
+    return names if len(set(names)) == len(names) else [str(c.path) for c in clips]
 
 
 def _point(p) -> str:
@@ -398,9 +413,9 @@ def _write_report(report_dir: Path, clips, runs, report):
         with open(tmp / "events.csv", "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["clip", "frame", "t", "gesture", "score"])
-            for clip, run in zip(clips, runs):
+            for name, run in zip(clip_names(clips), runs):
                 for i, ev in run["events"]:
-                    w.writerow([clip.name, i, f"{ev.t:.4f}", ev.gesture, f"{ev.score:.4f}"])
+                    w.writerow([name, i, f"{ev.t:.4f}", ev.gesture, f"{ev.score:.4f}"])
         with open(tmp / "report.json", "w") as fh:
             json.dump(report, fh, indent=2)
         (tmp / "report.md").write_text(_markdown(report))

@@ -8,7 +8,8 @@ from pathlib import Path
 NAME = "evaluate-gestures"
 HELP = "run a trained gesture recogniser on annotated clips: detection rate, false alarms, latency"
 DESCRIPTION = """\
-Run the whole pipeline (ROI, tracking, LBP, SVMs, hold decoder) on every clip of CLIPS and
+Run the whole pipeline (ROI, tracking, LBP, SVMs, hold decoder) on every clip of CLIPS (one or
+more folders: several give one report over all their clips, e.g. held-out sets pooled) and
 write DIR/events.csv (clip,frame,t,gesture,score: one row per hold start), DIR/report.json,
 DIR/report.md and DIR/confusion.png: mean and per-gesture detection rate (a segment's window
 runs 0.2 s before to 0.3 s after it), false alarms per minute (clips without segments count),
@@ -24,13 +25,15 @@ cannot afford false alarms, chosen from figures you have seen.
 example:
   handcoach evaluate-gestures model test_clips --report report
   handcoach evaluate-gestures model test_clips --report report --by meta.subject
+  handcoach evaluate-gestures model set1 set2 set3 --report pooled
   handcoach evaluate-gestures model test_clips --report r075 --threshold 0.75 --save-model model_075
 """
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", type=Path, metavar="MODEL", help="model file from train-gestures")
-    parser.add_argument("clips", type=Path, metavar="CLIPS", help="folder of annotated clips")
+    parser.add_argument("clips", type=Path, nargs="+", metavar="CLIPS",
+                        help="one or more folders of annotated clips (several: one pooled report)")
     parser.add_argument("--report", type=Path, required=True, metavar="DIR", help="report folder to write")
     parser.add_argument("--by", action="append", default=[], metavar="meta.FIELD",
                         help="break the figures down by this meta field, every value (e.g. "
@@ -57,6 +60,7 @@ def run(args) -> int:
             raise ValueError(f"--save-model {args.save_model}: is a folder; give the path of the model file to write.")
     if args.threshold is not None and not math.isfinite(args.threshold):
         raise ValueError(f"--threshold must be a finite number. Got {args.threshold} instead.")
+    folders = list(dict.fromkeys(args.clips))  # a folder given twice counts once
     model = load_model(args.model)
     if args.threshold is not None:
         own = float(model.classifier.threshold)
@@ -64,8 +68,8 @@ def run(args) -> int:
         model.classifier.threshold = float(args.threshold)
         model.info = {**model.info, "threshold_set": {"threshold": float(args.threshold), "was": own,
                                                       "by": "evaluate-gestures --threshold",
-                                                      "evaluated_on": str(args.clips)}}
-    clips = list_clips(args.clips)
+                                                      "evaluated_on": [str(f) for f in folders]}}
+    clips = [c for folder in folders for c in list_clips(folder)]
     evaluate(model, clips, args.report, progress=not args.quiet, by=args.by)
     print(f"wrote {args.report}/report.md")
     if args.save_model is not None:

@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from handcoach.cli import main
 
 
@@ -167,3 +169,39 @@ def test_train_gestures_cnn_writes_a_cnn_model_that_evaluate_gestures_runs(synth
     r = json.loads((report / "report.json").read_text())
     assert r["model"]["classifier"] == "cnn"
     assert [p["threshold"] for p in r["operating_points"]][-1] == 14.0  # the CNN's logit scale
+
+
+def test_evaluating_several_folders_gives_one_pooled_report_with_each_folders_figures(synth_clips, synth_model,
+                                                                                    tmp_path, capsys):
+    import csv
+    import shutil
+
+    from handcoach.gestures import save_model
+
+    model = save_model(synth_model, tmp_path / "model")
+    folders = {"a": ("c0", "c1", "empty"), "b": ("c2", "c0")}  # both hold a c0: names collide
+    for name, stems in folders.items():
+        (tmp_path / name).mkdir()
+        for stem in stems:
+            for f in synth_clips.glob(stem + ".*"):
+                shutil.copy(f, tmp_path / name / f.name)
+    single = {}
+    for name in folders:
+        assert main(["evaluate-gestures", str(model), str(tmp_path / name), "--report",
+                     str(tmp_path / f"r{name}"), "--quiet"]) == 0
+        single[name] = json.loads((tmp_path / f"r{name}" / "report.json").read_text())
+    capsys.readouterr()
+    assert main(["evaluate-gestures", str(model), str(tmp_path / "a"), str(tmp_path / "b"), "--report",
+                 str(tmp_path / "pooled"), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    pooled = json.loads((tmp_path / "pooled" / "report.json").read_text())
+    assert pooled["clips"] == 5
+    for key in ("segments", "false_alarms", "frames"):
+        assert pooled[key] == single["a"][key] + single["b"][key]
+    assert pooled["minutes"] == pytest.approx(single["a"]["minutes"] + single["b"]["minutes"])
+    for name in folders:
+        assert pooled["conditions"]["folder"][str(tmp_path / name)]["segments"] == single[name]["segments"]
+        assert f"folder={tmp_path / name}: {len(folders[name])} clips" in printed
+    with open(tmp_path / "pooled" / "events.csv") as fh:
+        named = {row["clip"] for row in csv.DictReader(fh)}
+    assert {"a/c0", "b/c0"} <= named  # each clip's events under a name of its own
