@@ -51,7 +51,8 @@ class TrainConfig:
     """Candidate "none" thresholds on the best gesture score (`train-gestures --steady` adds
     0.625 and 0.75: the mean of a steady run scores higher than its frames' least)."""
     n_splits: int = 4
-    """Cross-validation folds (grouped by clip; fewer if there are fewer clips)."""
+    """Cross-validation folds (grouped by clip; fewer if there are fewer clips). 0: none — one
+    fit at the grids' first C and threshold (a CNN on many clips: each fold costs a fit)."""
     frame_step: int = 2
     """Use every n-th frame (neighbouring frames are near duplicates)."""
     edge_margin_s: float = 0.3
@@ -94,8 +95,9 @@ class TrainConfig:
         for name in ("n_splits", "frame_step", "random_none_per_clip", "jitter"):
             v = getattr(self, name)
             low = 2 if name == "n_splits" else (1 if name == "frame_step" else 0)
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise ValueError(f"The '{name}' field of TrainConfig must be an int >= {low}. Got {v!r} instead.")
+            if isinstance(v, bool) or not isinstance(v, int) or (v < low and not (name == "n_splits" and v == 0)):
+                also = " (or 0: no cross-validation)" if name == "n_splits" else ""
+                raise ValueError(f"The '{name}' field of TrainConfig must be an int >= {low}{also}. Got {v!r} instead.")
         if not self.C_grid or any(not (isinstance(c, (int, float)) and c > 0) for c in self.C_grid):
             raise ValueError(f"The 'C_grid' field of TrainConfig must be numbers > 0. Got {self.C_grid!r} instead.")
         if self.select not in ("events", "frames"):
@@ -258,14 +260,16 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     Raises
     ------
     ValueError
-        If the clips hold no gesture, or fewer than two clips (grouped CV needs two).
+        If the clips hold no gesture, or fewer than two clips (grouped CV needs two; n_splits=0
+        skips it).
     """
     from tqdm.auto import tqdm
 
     config = config if config is not None else TrainConfig()
     clips = list(clips)
-    if len(clips) < 2:
-        raise ValueError(f"train_model needs at least 2 clips for cross-validation grouped by clip. Got {len(clips)}.")
+    if len(clips) < 2 and config.n_splits != 0:
+        raise ValueError(f"train_model needs at least 2 clips for cross-validation grouped by clip "
+                         f"(or n_splits=0: none). Got {len(clips)}.")
     total = sum(c.n_frames for c in clips)
     with tqdm(total=total, desc="windows", unit="frame", disable=not progress) as bar:
         collected = _collect(clips, config, progress=bar)
@@ -361,6 +365,9 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
                 f"corrections: on the renders, 0.75 taught COACH through the camera worse than 0.5; README)"))
     else:
         setting, thr = settings[0], threshold_grid[0]
+        why = "asked for none" if config.n_splits == 0 else f"{n_groups} clip(s) with training windows"
+        log(f"no cross-validation ({why}): one fit at {''.join(f'{k}={v:g} ' for k, v in setting.items())}"
+            f"threshold={thr:g}")
     classifier = make(setting, thr).fit(X, y)
     if cnn:
         classifier.progress = False  # a loaded model has no bar either

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 NAME = "train-gestures"
@@ -10,7 +11,8 @@ DESCRIPTION = """\
 Run the recogniser's ROI and tracking over every clip of CLIPS, cut hand windows at the
 annotated boxes (or the tracked ROI where a clip has no boxes) and "none" windows outside the
 segments and on clips without gestures, compute LBP histograms, and choose the SVMs' C and the
-"none" threshold by cross-validation grouped by clip (printed). Writes one .npz model file at
+"none" threshold by cross-validation grouped by clip (printed; --threshold skips it: one fit).
+Writes one .npz model file at
 exactly the path given (arrays + a JSON header; no pickle).
 
 example:
@@ -23,6 +25,7 @@ example:
   handcoach train-gestures train -o model_fixed --no-light-gain  # the background not scaled to the room's light
   handcoach train-gestures train -o model_steady --steady   # fewer false alarms, slower teaching by camera
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
+  handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6  # one fit, no CV
   handcoach evaluate-gestures model other_clips --report report
 """
 
@@ -35,6 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="model file to write (exactly this path)")
     parser.add_argument("--folds", type=int, default=4, metavar="N",
                         help="cross-validation folds, grouped by clip (default 4)")
+    parser.add_argument("--threshold", type=float, default=None, metavar="T",
+                        help="no cross-validation: one fit at this 'none' threshold (with the SVMs, "
+                             "at --C); for a CNN on many clips, where each fold costs a whole fit. "
+                             "evaluate-gestures then prints the other thresholds' figures")
+    parser.add_argument("--C", type=float, default=None, metavar="C",
+                        help="with --threshold: the SVMs' regularisation (cross-validation picks "
+                             "it otherwise)")
     parser.add_argument("--frame-step", type=int, default=2, metavar="N",
                         help="use every N-th frame (default 2)")
     parser.add_argument("--k", type=int, default=None, metavar="N",
@@ -124,10 +134,27 @@ def run(args) -> int:
             import torch  # noqa: F401  (fail before the windows are cut, not after)
         except ImportError:
             raise ValueError(TORCH_MISSING) from None
+    fixed = {}
+    if args.threshold is not None:
+        if not math.isfinite(args.threshold):
+            raise ValueError(f"--threshold must be a finite number. Got {args.threshold} instead.")
+        fixed = {"n_splits": 0, "threshold_grid": (args.threshold,), "cnn_threshold_grid": (args.threshold,)}
+        if args.classifier == "svm":
+            if args.C is None:
+                raise ValueError("--threshold skips cross-validation, which picks the SVMs' C: give --C too "
+                                 "(e.g. --C 0.03).")
+            if not (math.isfinite(args.C) and args.C > 0):
+                raise ValueError(f"--C must be a number > 0. Got {args.C} instead.")
+            fixed["C_grid"] = (args.C,)
+        elif args.C is not None:
+            raise ValueError("--C is a setting of the SVMs; --classifier cnn has none.")
+    elif args.C is not None:
+        raise ValueError("--C is used with --threshold only (cross-validation picks C otherwise).")
     config = TrainConfig(recognizer=recognizer, n_splits=max(2, args.folds), frame_step=args.frame_step,
                          threshold_grid=threshold_grid,
                          seed=args.seed, select=args.select, jitter=args.jitter, lbp=lbp,
                          classifier=args.classifier, cnn=cnn)
+    config = replace(config, **fixed)
     model = train_model(clips, config, progress=not args.quiet)
     counts = model.info.get("clip_windows", [])
     k = 0

@@ -205,3 +205,28 @@ def test_evaluating_several_folders_gives_one_pooled_report_with_each_folders_fi
     with open(tmp_path / "pooled" / "events.csv") as fh:
         named = {row["clip"] for row in csv.DictReader(fh)}
     assert {"a/c0", "b/c0"} <= named  # each clip's events under a name of its own
+
+
+def test_train_gestures_at_a_given_threshold_fits_once_without_cross_validation(synth_clips, tmp_path, capsys):
+    from handcoach.gestures import load_model
+
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--threshold", "0.25", "--C", "0.03",
+                 "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "no cross-validation (asked for none): one fit at C=0.03 threshold=0.25" in out
+    assert "folds grouped by clip" not in out and "chosen:" not in out
+    m = load_model(model)
+    assert m.classifier.threshold == 0.25 and m.classifier.C == 0.03 and m.info["cv"] == []
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--threshold", "0.25"], "give --C too"),
+    (["--C", "0.03"], "--C is used with --threshold only"),
+    (["--threshold", "nan", "--C", "0.03"], "--threshold must be a finite number"),
+    (["--threshold", "0.25", "--C", "0"], "--C must be a number > 0"),
+])
+def test_train_gestures_threshold_and_c_mistakes_are_one_line_errors(argv, message, synth_clips, tmp_path, capsys):
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--quiet", *argv]) == 2
+    assert message in capsys.readouterr().err and not model.exists()
