@@ -363,7 +363,7 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
             fa = r["false_alarms_per_minute"]
             lat = r["latency_median_s"]
             log(f"  {key}={val}: {r['clips']} clips, {r['segments']} segments, mean detection "
-                f"{'-' if rate is None else f'{rate:.0%}'}, false alarms/min "
+                f"{'-' if rate is None else f'{rate:.1%}'}, false alarms/min "
                 f"{'-' if fa is None else f'{fa:.2f}'}, latency median "
                 f"{'-' if lat is None else f'{lat:.2f} s'}")
     return report
