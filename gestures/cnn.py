@@ -102,6 +102,24 @@ def _relu_pool(x):
     return np.maximum(y, 0.0, out=y)
 
 
+SMALL_BATCH = 32
+"""Up to this many windows, `WindowCNN.logits` runs BLAS on one thread: a frame's few windows
+make matrix products too small to share, and the second thread cost more than it saved (the
+recogniser with the 200-clip CNN model on the five held-out sets: 85 frames/s with OpenBLAS's
+two threads on this machine's two cores; issue 5's closing note)."""
+
+_BLAS = None  # threadpoolctl's controller of the loaded BLAS, made on first use
+
+
+def _one_blas_thread():
+    global _BLAS
+    if _BLAS is None:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS = ThreadpoolController()  # finds the libraries once (ms); .limit() is ~20 us
+    return _BLAS.limit(limits=1, user_api="blas")
+
+
 def forward(weights: dict, inputs: np.ndarray) -> np.ndarray:
     """Logits ``(n, n_classes)`` of the network ``weights`` on ``inputs`` ``(n, 2, h, w)``."""
     x = inputs
@@ -262,7 +280,11 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
 
     def logits(self, X) -> np.ndarray:
         """The network's logits ``(n, n_classes)`` of flattened windows (no validation)."""
-        return forward(self.weights_, window_inputs(X, self.window_shape_))
+        x = window_inputs(X, self.window_shape_)
+        if len(x) > SMALL_BATCH:
+            return forward(self.weights_, x)
+        with _one_blas_thread():
+            return forward(self.weights_, x)
 
     def scores(self, X) -> np.ndarray:
         """Gesture scores ``(n, n_gestures)``: each gesture's logit minus the none logit (without a

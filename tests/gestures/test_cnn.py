@@ -210,3 +210,30 @@ def test_windows_classified_together_get_each_windows_own_answer(kind, synth_mod
         np.testing.assert_allclose(s, s1, rtol=0, atol=tol)
         labels.add(label)
     assert len(labels) >= 2  # not one answer for everything
+
+
+def test_a_small_batch_runs_blas_on_one_thread_and_leaves_the_process_setting_as_it_was():
+    from threadpoolctl import threadpool_info
+
+    from handcoach.gestures import cnn
+
+    clf = _random_cnn()
+    X = np.random.default_rng(4).integers(0, 256, (3, 16 * 16)).astype(np.float32)
+    seen = []
+    real = cnn.forward
+
+    def spy(weights, inputs):
+        seen.append({i["user_api"]: i["num_threads"] for i in threadpool_info()}.get("blas"))
+        return real(weights, inputs)
+
+    before = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+    try:
+        cnn.forward = spy
+        small = clf.logits(X)
+        big = clf.logits(np.repeat(X, cnn.SMALL_BATCH, axis=0))
+    finally:
+        cnn.forward = real
+    assert seen[0] == 1  # the small batch
+    assert seen[1] == max(before)  # a big one keeps the process's threads
+    assert [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"] == before
+    np.testing.assert_allclose(big[::cnn.SMALL_BATCH], small, rtol=1e-5, atol=1e-4)
