@@ -52,6 +52,31 @@ def test_motion_roi_finds_the_largest_blobs_of_another_mask_as_it_finds_moving_o
     assert roi.blobs(np.zeros_like(mask), 3) == []
 
 
+def test_the_arm_cut_of_each_candidate_is_the_cut_of_its_blob_alone_inside_or_on_the_border():
+    from handcoach.gestures.roi import ArmCut
+
+    mask = np.zeros((120, 160), np.uint8)
+    mask[60:120, 70:80] = 255                  # a forearm from the bottom border ...
+    cv2.circle(mask, (75, 50), 12, 255, -1)    # ... and its hand
+    mask[10:40, 10:30] = 255                   # a mover inside the frame
+    roi = MotionROI(min_area=0.01, arm_length=3.0)
+    found = roi.blobs(mask, 5)
+    n, labels = cv2.connectedComponents(mask, connectivity=8)
+    alone = [ArmCut(length=3.0)(np.where(labels == i, 255, 0).astype(np.uint8))[0] for i in range(1, n)]
+    assert sorted(found) == sorted(alone)
+    assert (10, 10, 20, 30) in found           # the inner mover whole
+    assert all(b[1] + b[3] < 120 for b in found)  # the forearm cut off
+
+
+def test_the_gain_median_is_numpys():
+    from handcoach.gestures.roi import _median
+
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 3, 1200, 1201):
+        a = rng.random(n).astype(np.float32)
+        assert _median(a) == float(np.median(a))
+
+
 def test_components_take_16_bit_labels_only_where_every_label_fits():
     from handcoach.gestures.roi import _components
 
