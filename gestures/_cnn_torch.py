@@ -1,10 +1,25 @@
 """Training `WindowCNN` with PyTorch; the trained network leaves as numpy arrays (see `cnn`).
 
 Imported only by `WindowCNN.fit`, after PyTorch has been found.
+
+A training can keep a *checkpoint* after every epoch (`train`'s ``checkpoint``): one ``.npz``
+file of plain arrays — the network's and Adam's tensors, the random generators' states — and a
+JSON header (the epoch reached, the learning-rate schedule's and the optimiser's settings, and
+fingerprints of the training's settings and data). Not ``torch.save``: that is a pickle, and
+loading a pickle runs code. A stopped training given the same checkpoint goes on from the last
+epoch it finished, to the same weights as one that never stopped.
 """
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import warnings
+from pathlib import Path
+
 import numpy as np
+
+CHECKPOINT_VERSION = 1
 
 
 def _network(torch, channels, hidden, window_shape, n_classes):
@@ -51,9 +66,84 @@ def _augment(torch, x, gen):
     return torch.cat([grey, x[:, 1:]], dim=1)
 
 
-def train(est, inputs: np.ndarray, y: np.ndarray, n_classes: int, torch) -> dict:
+def _fingerprint(est, inputs, y, n_classes) -> dict:
+    """What a checkpoint must match to be resumed: the settings that shape the training and a
+    digest of its data."""
+    h = hashlib.blake2b(digest_size=16)
+    h.update(np.ascontiguousarray(inputs).reshape(-1).view(np.uint8))
+    h.update(np.ascontiguousarray(y, dtype=np.int64).tobytes())
+    return {
+        "settings": {"channels": [int(c) for c in est.channels], "hidden": int(est.hidden),
+                     "epochs": int(est.epochs), "batch_size": int(est.batch_size),
+                     "learning_rate": float(est.learning_rate), "weight_decay": float(est.weight_decay),
+                     "augment": bool(est.augment), "random_state": int(est.random_state),
+                     "window_shape": [int(v) for v in est.window_shape_], "n_classes": int(n_classes)},
+        "data": {"shape": [int(v) for v in inputs.shape], "digest": h.hexdigest()},
+    }
+
+
+def save_checkpoint(path: Path, epoch, losses, fingerprint, net, opt, sched, gen, torch) -> None:
+    """Write the training's state after ``epoch`` epochs to ``path`` (atomically: a stop while
+    writing leaves the previous checkpoint)."""
+    arrays = {f"net/{k}": v.detach().cpu().numpy() for k, v in net.state_dict().items()}
+    state = opt.state_dict()
+    for i, st in state["state"].items():
+        for k, v in st.items():
+            arrays[f"opt/{i}/{k}"] = v.detach().cpu().numpy() if torch.is_tensor(v) else np.asarray(v)
+    arrays["rng/generator"] = gen.get_state().numpy()
+    arrays["rng/torch"] = torch.get_rng_state().numpy()
+    header = {"format": "handcoach-cnn-checkpoint", "version": CHECKPOINT_VERSION, "epoch": int(epoch),
+              "losses": [float(v) for v in losses], "fingerprint": fingerprint,
+              "param_groups": state["param_groups"], "scheduler": sched.state_dict()}
+    arrays["header"] = np.array(json.dumps(header))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: Path, fingerprint, net, opt, sched, gen, torch):
+    """Restore a `save_checkpoint` file into the training's objects: ``(epoch, losses)``, or
+    None when ``path`` is missing or holds another training (other settings or data: it is
+    then started over, with a note on stderr). A file that is not a checkpoint is an error."""
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        header = json.loads(str(arrays.pop("header")))
+    except Exception as exc:  # noqa: BLE001 - a zip or JSON error, named with the file below
+        raise ValueError(f"{path}: not a CNN training checkpoint ({type(exc).__name__}: {exc}); "
+                         f"delete it to start the training over.") from None
+    if header.get("format") != "handcoach-cnn-checkpoint" or header.get("version") != CHECKPOINT_VERSION:
+        raise ValueError(f"{path}: not a CNN training checkpoint of this version (format "
+                         f"{header.get('format')!r}, version {header.get('version')!r}; expected "
+                         f"'handcoach-cnn-checkpoint' {CHECKPOINT_VERSION}); delete it to start over.")
+    if header.get("fingerprint") != fingerprint:
+        old = header.get("fingerprint") or {}
+        what = [k for k in ("settings", "data") if old.get(k) != fingerprint[k]]
+        warnings.warn(f"{path}: a checkpoint of another training (its {' and '.join(what) or 'header'} "
+                      f"differ); starting this one over", stacklevel=3)
+        return None
+    net.load_state_dict({k[4:]: torch.from_numpy(v) for k, v in arrays.items() if k.startswith("net/")})
+    state: dict = {}
+    for k, v in arrays.items():
+        if k.startswith("opt/"):
+            _, i, name = k.split("/", 2)
+            state.setdefault(int(i), {})[name] = torch.from_numpy(v)
+    opt.load_state_dict({"state": state, "param_groups": header["param_groups"]})
+    sched.load_state_dict(header["scheduler"])
+    gen.set_state(torch.from_numpy(arrays["rng/generator"]))
+    torch.set_rng_state(torch.from_numpy(arrays["rng/torch"]))
+    return int(header["epoch"]), list(header["losses"])
+
+
+def train(est, inputs: np.ndarray, y: np.ndarray, n_classes: int, torch, checkpoint=None) -> dict:
     """Fit the network of ``est`` (a `WindowCNN`) on ``inputs`` (n, 2, h, w) and class indices
-    ``y``; returns its weights in `cnn.forward`'s layout."""
+    ``y``; returns its weights in `cnn.forward`'s layout.
+
+    ``checkpoint``: a ``.npz`` path written after every epoch; if it holds this training (same
+    settings and data) stopped part way, the training goes on from its last epoch."""
     from tqdm.auto import tqdm
 
     torch.manual_seed(int(est.random_state))
@@ -68,9 +158,19 @@ def train(est, inputs: np.ndarray, y: np.ndarray, n_classes: int, torch) -> dict
     steps = int(est.epochs) * -(-len(X) // bs)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=est.learning_rate, total_steps=steps)
     loss_fn = torch.nn.CrossEntropyLoss(weight=weight)
+    start, losses = 0, []
+    if checkpoint is not None:
+        checkpoint = Path(checkpoint)
+        fingerprint = _fingerprint(est, inputs, y, n_classes)
+        resumed = load_checkpoint(checkpoint, fingerprint, net, opt, sched, gen, torch)
+        if resumed is not None:
+            start, losses = resumed
     net.train()
-    with tqdm(range(int(est.epochs)), desc="CNN epochs", unit="epoch", disable=not est.progress) as bar:
-        for _ in bar:
+    with tqdm(total=int(est.epochs), initial=start, desc="CNN epochs", unit="epoch",
+              disable=not est.progress) as bar:
+        if losses:
+            bar.set_postfix(loss=f"{losses[-1]:.3f}", resumed=start)
+        for epoch in range(start, int(est.epochs)):
             order = torch.randperm(len(X), generator=gen)
             total = 0.0
             for i in range(0, len(X), bs):
@@ -82,7 +182,11 @@ def train(est, inputs: np.ndarray, y: np.ndarray, n_classes: int, torch) -> dict
                 opt.step()
                 sched.step()
                 total += loss.item() * len(b)
-            bar.set_postfix(loss=f"{total / len(X):.3f}")
+            losses.append(total / len(X))
+            if checkpoint is not None:
+                save_checkpoint(checkpoint, epoch + 1, losses, fingerprint, net, opt, sched, gen, torch)
+            bar.update(1)
+            bar.set_postfix(loss=f"{losses[-1]:.3f}")
     net.eval()
     return export(net, est.window_shape_)
 

@@ -247,8 +247,12 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
                 raise ValueError(f"The '{name}' parameter of WindowCNN must be a finite number"
                                  f"{' >= 0' if name != 'threshold' else ''}. Got {v!r} instead.")
 
-    def fit(self, X, y):
-        """Learn the network from flattened windows ``X`` and labels ``y`` (needs PyTorch)."""
+    def fit(self, X, y, checkpoint=None):
+        """Learn the network from flattened windows ``X`` and labels ``y`` (needs PyTorch).
+
+        ``checkpoint``: a ``.npz`` path where the training's state is kept after every epoch
+        (plain arrays and JSON, no pickle); a fit stopped part way and started again with the
+        same path, settings and data goes on from its last epoch to the same weights."""
         self._check_params()
         X, y = validate_data(self, X, y, dtype=np.float32)
         check_classification_targets(y)
@@ -266,7 +270,8 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
 
         self.window_shape_ = shape
         y_idx = np.searchsorted(self.classes_, y)
-        self.weights_ = _cnn_torch.train(self, window_inputs(X, shape), y_idx, len(self.classes_), torch)
+        self.weights_ = _cnn_torch.train(self, window_inputs(X, shape), y_idx, len(self.classes_), torch,
+                                         checkpoint=checkpoint)
         self._prepare()
         return self
 

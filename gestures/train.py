@@ -22,7 +22,13 @@ whose false alarms differed by half.
 """
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import sys
+import zlib
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 from sklearn.metrics import balanced_accuracy_score
@@ -34,7 +40,7 @@ from handcoach.gestures.model_io import GestureModel
 from handcoach.gestures.pipeline import HandFinder, RecognizerConfig
 from handcoach.gestures.roi import box_iou
 
-__all__ = ["TrainConfig", "collect_windows", "train_model"]
+__all__ = ["TrainConfig", "WindowCache", "collect_windows", "train_model"]
 
 NONE = "none"
 
@@ -128,76 +134,204 @@ def collect_windows(clips, config: TrainConfig | None = None, progress=None):
     return c["windows"][fit], c["labels"][fit], c["groups"][fit]
 
 
-def _collect(clips, config, progress=None):
+def _collect(clips, config, progress=None, cache=None, workers=1):
     """`collect_windows` plus, for replaying the recogniser in cross-validation, every
     track's window on every sampled frame: ``labels`` "" marks a window that is not a training
     example (a track near a segment's edge, or only partly on the hand); ``frames`` is the
-    frame index and ``tracks`` the track id (-1: not a track's window)."""
-    rng = np.random.default_rng(config.seed)
-    wins, labels, groups, frames, tracks = [], [], [], [], []
+    frame index and ``tracks`` the track id (-1: not a track's window).
+
+    Each clip is cut on its own (its random boxes seeded by ``config.seed``, the clip's file
+    name and annotation, so a clip gives the same windows whatever clips it is trained with): ``cache`` (a
+    `WindowCache`) keeps and reuses each clip's windows, ``workers`` cut that many clips at
+    once (the same windows as one)."""
+    parts = [None] * len(clips)
+    todo = []
     for ci, clip in enumerate(clips):
-        ann = clip.annotation
-        segments = ann.segments if ann is not None else ()
-        boxes = {b.frame: b.as_xywh() for b in (ann.boxes if ann is not None else ())}
-        margin = int(round(config.edge_margin_s * clip.fps))
-        finder = HandFinder(config.recognizer)
-        w, h = clip.frame_size
-        random_frames = set()
-        if not segments and config.random_none_per_clip:
-            k = min(config.random_none_per_clip, clip.n_frames)
-            random_frames = set(rng.choice(clip.n_frames, size=k, replace=False).tolist())
-            random_frames = {f - f % config.frame_step for f in random_frames}
+        parts[ci] = cache.get(clip, config) if cache is not None else None
+        if parts[ci] is None:
+            todo.append(ci)
+        elif progress is not None:
+            progress.update(clip.n_frames)
+    if cache is not None and len(todo) < len(clips):
+        cache.log(f"{cache.folder}: the windows of {len(clips) - len(todo)} of {len(clips)} clips were "
+                  f"cut before; cutting {len(todo)}")
 
-        def add(win, label, tid=-1):
-            if win is not None:
-                wins.append(win.copy())
-                labels.append(label)
-                groups.append(ci)
-                frames.append(i)
-                tracks.append(tid)
+    def done(ci, part):
+        parts[ci] = part
+        if cache is not None:
+            cache.put(clips[ci], config, part)
 
-        for i, t, frame in clip.frames():
-            obs = finder(frame, t)
+    if workers > 1 and len(todo) > 1:
+        from joblib import Parallel, delayed
+
+        jobs = Parallel(n_jobs=min(workers, len(todo)), return_as="generator")(
+            delayed(_collect_clip)(clips[ci], config) for ci in todo)
+        for ci, part in zip(todo, jobs):
+            done(ci, part)
             if progress is not None:
-                progress.update(1)
-            gesture = ann.gesture_at(i) if ann is not None else None
-            box = boxes.get(i) if gesture is not None else None
-            if gesture is not None:
-                # the recogniser teaches its skin colour model the tracks that read a gesture;
-                # here, the tracks on the hand (as the recogniser would, were it right)
-                for _, tbox, _ in obs.tracks:
-                    if (box is None and len(obs.tracks) == 1) or box_iou(tbox, box) >= config.min_overlap:
-                        finder.learn_skin(tbox)
-            if i % config.frame_step:
-                continue
-            if gesture is not None:
-                if box is not None:
-                    add(finder.window(box, restrict=False), gesture)
-                    bx, by, bw, bh = box
-                    for _ in range(config.jitter):
-                        dx, dy = rng.uniform(-0.1, 0.1, 2)
-                        sw, sh = np.exp(rng.uniform(-0.15, 0.15, 2))
-                        jw, jh = bw * sw, bh * sh
-                        jx = bx + bw / 2 + dx * bw - jw / 2
-                        jy = by + bh / 2 + dy * bh - jh / 2
-                        add(finder.window((jx, jy, jw, jh)), gesture)
-                for tid, tbox, win in obs.tracks:
-                    iou = 1.0 if box is None and len(obs.tracks) == 1 else box_iou(tbox, box)
-                    # another mover, away from the hand, is "none"; a box partly on it is neither
-                    add(win, gesture if iou >= config.min_overlap else NONE if iou == 0.0 else "", tid)
-            else:
-                near = _near_segment_edge(i, segments, margin)
-                for tid, _, win in obs.tracks:
-                    add(win, "" if near else NONE, tid)
-            if i in random_frames:
-                side = float(rng.uniform(0.15, 0.5) * min(w, h))
-                x, y = rng.uniform(0, w - side), rng.uniform(0, h - side)
-                add(finder.window((x, y, side, side), restrict=False), NONE)
-    if not wins:
+                progress.update(clips[ci].n_frames)
+    else:
+        for ci in todo:
+            done(ci, _collect_clip(clips[ci], config, progress))
+    out = {k: [] for k in ("windows", "labels", "groups", "frames", "tracks")}
+    for ci, part in enumerate(parts):
+        if len(part["labels"]):
+            for k in ("windows", "labels", "frames", "tracks"):
+                out[k].append(part[k])
+            out["groups"].append(np.full(len(part["labels"]), ci))
+    if not out["labels"]:
         return {"windows": np.zeros((0, 1, 1), np.uint8), "labels": np.zeros(0, "<U10"),
                 "groups": np.zeros(0, int), "frames": np.zeros(0, int), "tracks": np.zeros(0, int)}
-    return {"windows": np.stack(wins), "labels": np.asarray(labels), "groups": np.asarray(groups),
-            "frames": np.asarray(frames), "tracks": np.asarray(tracks)}
+    return {k: np.concatenate(v) for k, v in out.items()}
+
+
+def _clip_seed(clip, seed):
+    """The random boxes' seed of one clip: ``seed`` and a checksum of its file name and
+    annotation (render sets all name their clips clip-000, ...)."""
+    from handcoach.datasets.clips import _annotation_path
+
+    ann = _annotation_path(Path(clip.path))
+    text = Path(clip.path).name.encode("utf-8") + (ann.read_bytes() if ann.is_file() else b"")
+    return [int(seed), zlib.crc32(text)]
+
+
+def _collect_clip(clip, config, progress=None):
+    """The windows of one clip (`_collect`'s arrays but ``groups``)."""
+    rng = np.random.default_rng(_clip_seed(clip, config.seed))
+    wins, labels, frames, tracks = [], [], [], []
+    ann = clip.annotation
+    segments = ann.segments if ann is not None else ()
+    boxes = {b.frame: b.as_xywh() for b in (ann.boxes if ann is not None else ())}
+    margin = int(round(config.edge_margin_s * clip.fps))
+    finder = HandFinder(config.recognizer)
+    w, h = clip.frame_size
+    random_frames = set()
+    if not segments and config.random_none_per_clip:
+        k = min(config.random_none_per_clip, clip.n_frames)
+        random_frames = set(rng.choice(clip.n_frames, size=k, replace=False).tolist())
+        random_frames = {f - f % config.frame_step for f in random_frames}
+
+    def add(win, label, tid=-1):
+        if win is not None:
+            wins.append(win.copy())
+            labels.append(label)
+            frames.append(i)
+            tracks.append(tid)
+
+    for i, t, frame in clip.frames():
+        obs = finder(frame, t)
+        if progress is not None:
+            progress.update(1)
+        gesture = ann.gesture_at(i) if ann is not None else None
+        box = boxes.get(i) if gesture is not None else None
+        if gesture is not None:
+            # the recogniser teaches its skin colour model the tracks that read a gesture;
+            # here, the tracks on the hand (as the recogniser would, were it right)
+            for _, tbox, _ in obs.tracks:
+                if (box is None and len(obs.tracks) == 1) or box_iou(tbox, box) >= config.min_overlap:
+                    finder.learn_skin(tbox)
+        if i % config.frame_step:
+            continue
+        if gesture is not None:
+            if box is not None:
+                add(finder.window(box, restrict=False), gesture)
+                bx, by, bw, bh = box
+                for _ in range(config.jitter):
+                    dx, dy = rng.uniform(-0.1, 0.1, 2)
+                    sw, sh = np.exp(rng.uniform(-0.15, 0.15, 2))
+                    jw, jh = bw * sw, bh * sh
+                    jx = bx + bw / 2 + dx * bw - jw / 2
+                    jy = by + bh / 2 + dy * bh - jh / 2
+                    add(finder.window((jx, jy, jw, jh)), gesture)
+            for tid, tbox, win in obs.tracks:
+                iou = 1.0 if box is None and len(obs.tracks) == 1 else box_iou(tbox, box)
+                # another mover, away from the hand, is "none"; a box partly on it is neither
+                add(win, gesture if iou >= config.min_overlap else NONE if iou == 0.0 else "", tid)
+        else:
+            near = _near_segment_edge(i, segments, margin)
+            for tid, _, win in obs.tracks:
+                add(win, "" if near else NONE, tid)
+        if i in random_frames:
+            side = float(rng.uniform(0.15, 0.5) * min(w, h))
+            x, y = rng.uniform(0, w - side), rng.uniform(0, h - side)
+            add(finder.window((x, y, side, side), restrict=False), NONE)
+    side = config.recognizer.window_side
+    return {"windows": np.stack(wins) if wins else np.zeros((0, side, side), np.uint8),
+            "labels": np.asarray(labels) if labels else np.zeros(0, "<U1"), "frames": np.asarray(frames, dtype=np.int64),
+            "tracks": np.asarray(tracks, dtype=np.int64)}
+
+
+class WindowCache:
+    """Each clip's cut windows in a folder, one ``.npz`` of plain arrays per clip, so that
+    training again on the same clips (another threshold, another classifier, a run stopped part
+    way) does not cut them again.
+
+    An entry is found by a digest of the clip's bytes (video or frame files, annotation), of the
+    settings that shape the cut (`TrainConfig`'s recogniser, frame step, margins, jitter, seed)
+    and of the source of the code that cuts (`HandFinder`'s stages): a changed clip, setting or
+    stage is cut again. Entries are written atomically; one that cannot be read is cut again
+    (said on ``log``)."""
+
+    def __init__(self, folder, log=print):
+        self.folder = Path(folder)
+        self.log = log
+        self._code = None
+
+    def _code_digest(self):
+        if self._code is None:
+            import inspect
+
+            from handcoach.datasets import clips as clips_module
+            from handcoach.gestures import decoder, pipeline, roi, tracking
+
+            h = hashlib.blake2b(digest_size=16)
+            for module in (pipeline, roi, tracking, decoder, clips_module, sys.modules[__name__]):
+                h.update(Path(inspect.getfile(module)).read_bytes())
+            self._code = h.hexdigest()
+        return self._code
+
+    def key(self, clip, config) -> str:
+        """The digest that names ``clip``'s entry under ``config``."""
+        from handcoach.datasets.clips import _annotation_path
+
+        h = hashlib.blake2b(digest_size=16)
+        files = clip._frame_files if clip._frame_files else [clip.path]
+        for f in files:
+            h.update(Path(f).read_bytes())
+        ann = _annotation_path(clip.path)
+        if ann.exists():
+            h.update(ann.read_bytes())
+        cut = {k: v for k, v in asdict(config).items() if k in _CUT_FIELDS}
+        h.update(json.dumps(cut, sort_keys=True, default=str).encode())
+        h.update(json.dumps(_clip_seed(clip, config.seed)).encode())
+        h.update(self._code_digest().encode())
+        return h.hexdigest()
+
+    def _path(self, clip, config):
+        stem = Path(clip.path).stem or Path(clip.path).name
+        return self.folder / f"{stem}-{self.key(clip, config)[:20]}.npz"
+
+    def get(self, clip, config):
+        """The clip's arrays, or None if they were not cut under ``config``."""
+        path = self._path(clip, config)
+        if not path.exists():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return {k: z[k] for k in ("windows", "labels", "frames", "tracks")}
+        except Exception as exc:  # noqa: BLE001 - a damaged entry is cut again, and said so
+            self.log(f"{path}: unreadable cached windows ({type(exc).__name__}: {exc}); cutting {clip.path} again")
+            return None
+
+    def put(self, clip, config, part) -> None:
+        path = self._path(clip, config)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez(tmp, **part)
+        os.replace(tmp, path)
+
+
+_CUT_FIELDS = ("recognizer", "frame_step", "edge_margin_s", "min_overlap", "random_none_per_clip", "jitter", "seed")
 
 
 def replay_events(clips, decisions, gestures, threshold, collected, config):
@@ -244,7 +378,8 @@ def replay_events(clips, decisions, gestures, threshold, collected, config):
     return hits, n_segments, n_false, minutes
 
 
-def train_model(clips, config: TrainConfig | None = None, progress: bool = True, log=print) -> GestureModel:
+def train_model(clips, config: TrainConfig | None = None, progress: bool = True, log=print, work=None,
+                workers: int = 1) -> GestureModel:
     """Train the five SVMs on ``clips`` (list of `handcoach.datasets.Clip`).
 
     Parameters
@@ -256,6 +391,13 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         Show tqdm bars (window collection, cross-validation).
     log : callable
         Where the CV table and the summary are printed.
+    work : path or None
+        A folder for work that outlives a stopped run: each clip's cut windows
+        (``work/windows``, a `WindowCache`: a clip cut once is not cut again) and, for a CNN,
+        a checkpoint after every epoch of every fit (``work/cnn-*.npz``: a fit stopped part
+        way goes on from its last epoch). None: nothing kept.
+    workers : int
+        Clips cut at once (processes; the same windows as one).
 
     Raises
     ------
@@ -270,9 +412,13 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     if len(clips) < 2 and config.n_splits != 0:
         raise ValueError(f"train_model needs at least 2 clips for cross-validation grouped by clip "
                          f"(or n_splits=0: none). Got {len(clips)}.")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"train_model's workers must be an int >= 1. Got {workers!r} instead.")
+    work = Path(work) if work is not None else None
+    cache = WindowCache(work / "windows", log=log) if work is not None else None
     total = sum(c.n_frames for c in clips)
     with tqdm(total=total, desc="windows", unit="frame", disable=not progress) as bar:
-        collected = _collect(clips, config, progress=bar)
+        collected = _collect(clips, config, progress=bar, cache=cache, workers=workers)
     labels, groups_all = collected["labels"], collected["groups"]
     fit = labels != ""
     y, groups = labels[fit], groups_all[fit]
@@ -301,6 +447,11 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
 
         def make(setting, threshold=0.0):
             return GestureSVMs(C=setting["C"], threshold=threshold, random_state=config.seed)
+    def fit_one(clf, X_fit, y_fit, name):
+        if cnn and work is not None:  # a CNN's fit is long: a checkpoint after every epoch
+            return clf.fit(X_fit, y_fit, checkpoint=work / f"cnn-{name}.npz")
+        return clf.fit(X_fit, y_fit)
+
     windows = collected["windows"]
     X_all = descriptor.fit_transform(windows.reshape(len(windows), -1))
     X = X_all[fit]
@@ -319,9 +470,9 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
                   disable=not progress) as bar:
             for setting in settings:
                 decisions = np.full((len(labels), len(present)), np.nan)
-                for train, test in cv:
+                for fold, (train, test) in enumerate(cv):
                     train = train[fit[train]]
-                    clf = make(setting).fit(X_all[train], labels[train])
+                    clf = fit_one(make(setting), X_all[train], labels[train], f"fold{fold + 1}of{len(cv)}")
                     s = clf.scores(X_all[test])
                     cols = [present.index(str(g)) for g in clf.gestures_]
                     decisions[np.ix_(test, cols)] = s
@@ -368,7 +519,7 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         why = "asked for none" if config.n_splits == 0 else f"{n_groups} clip(s) with training windows"
         log(f"no cross-validation ({why}): one fit at {''.join(f'{k}={v:g} ' for k, v in setting.items())}"
             f"threshold={thr:g}")
-    classifier = make(setting, thr).fit(X, y)
+    classifier = fit_one(make(setting, thr), X, y, "final")
     if cnn:
         classifier.progress = False  # a loaded model has no bar either
     info = {

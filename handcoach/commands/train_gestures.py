@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 from pathlib import Path
 
 NAME = "train-gestures"
@@ -13,7 +14,10 @@ annotated boxes (or the tracked ROI where a clip has no boxes) and "none" window
 segments and on clips without gestures, compute LBP histograms, and choose the SVMs' C and the
 "none" threshold by cross-validation grouped by clip (printed; --threshold skips it: one fit).
 Writes one .npz model file at
-exactly the path given (arrays + a JSON header; no pickle).
+exactly the path given (arrays + a JSON header; no pickle). Work that outlives a stopped run (each
+clip's cut windows; a CNN's checkpoint after every epoch) is kept in MODEL.work until the model is
+written, so the same command started again goes on where it stopped; --work DIR keeps the windows
+for later runs too.
 
 example:
   handcoach render-clips train --clips 40 --seed 11 --no-hand 4
@@ -26,6 +30,8 @@ example:
   handcoach train-gestures train -o model_steady --steady   # fewer false alarms, slower teaching by camera
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6  # one fit, no CV
+  handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6 --work w --workers 2
+      # cut on two cores; stopped, the same command goes on from the last epoch; w/windows kept
   handcoach evaluate-gestures model other_clips --report report
 """
 
@@ -80,6 +86,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "PyTorch to train, not to run; 17 min for 40 clips with --folds 2)")
     parser.add_argument("--epochs", type=int, default=None, metavar="N",
                         help="passes over the training windows of --classifier cnn (default 12)")
+    parser.add_argument("--work", type=Path, default=None, metavar="DIR",
+                        help="keep each clip's cut windows here (a later run on the same clips and "
+                             "settings does not cut them again) and, for a CNN, a checkpoint after every "
+                             "epoch (the same command goes on from a stopped run's last epoch). Default: "
+                             "MODEL.work beside the model, removed once the model is written")
+    parser.add_argument("--workers", type=int, default=1, metavar="N",
+                        help="clips cut at once, in N processes (the same windows as one; default 1)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random 'none' and jittered windows and solvers")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
@@ -155,7 +168,14 @@ def run(args) -> int:
                          seed=args.seed, select=args.select, jitter=args.jitter, lbp=lbp,
                          classifier=args.classifier, cnn=cnn)
     config = replace(config, **fixed)
-    model = train_model(clips, config, progress=not args.quiet)
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1. Got {args.workers} instead.")
+    work = args.work if args.work is not None else args.output.with_name(args.output.name + ".work")
+    if work.exists() and not work.is_dir():
+        raise ValueError(f"{work}: is a file; --work takes a folder (of cut windows and checkpoints).")
+    if work.is_dir() and any(work.iterdir()):
+        print(f"{work}: reusing the windows and checkpoints of an earlier run")
+    model = train_model(clips, config, progress=not args.quiet, work=work, workers=args.workers)
     counts = model.info.get("clip_windows", [])
     k = 0
     for folder, cs in per_folder:
@@ -164,4 +184,10 @@ def run(args) -> int:
         k += len(cs)
     save_model(model, args.output)
     print(f"wrote {args.output}")
+    for checkpoint in work.glob("cnn-*.npz"):  # the model holds the finished training
+        checkpoint.unlink()
+    if args.work is None:
+        shutil.rmtree(work, ignore_errors=True)
+    else:
+        print(f"kept the cut windows in {work / 'windows'} (for the next train-gestures --work {work})")
     return 0

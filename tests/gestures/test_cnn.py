@@ -190,6 +190,78 @@ def test_the_cnn_learns_to_tell_two_drawn_shapes_apart():
     assert np.mean(clf.predict(X[180:]) == y[180:]) >= 0.9
 
 
+def _shapes(n, seed=5):
+    rng = np.random.default_rng(seed)
+    X, y = [], []
+    for i in range(n):
+        w = np.zeros((16, 16), np.float32)
+        lab = ["bar", "square", "none"][i % 3]
+        r, c = rng.integers(2, 6, 2)
+        if lab == "bar":
+            w[r:r + 9, c + 3:c + 6] = rng.uniform(80, 200)
+        elif lab == "square":
+            w[r:r + 7, c:c + 7] = rng.uniform(80, 200)
+        else:
+            w[:] = rng.uniform(1, 255, (16, 16)) * (rng.random((16, 16)) < 0.1)
+        X.append(w.ravel())
+        y.append(lab)
+    return np.asarray(X), np.asarray(y)
+
+
+def _small_cnn(epochs):
+    return WindowCNN(channels=(4, 8, 8), hidden=16, epochs=epochs, batch_size=16, random_state=0)
+
+
+def test_a_cnn_training_stopped_after_an_epoch_resumes_to_the_weights_of_one_that_never_stopped(
+        tmp_path, monkeypatch):
+    pytest.importorskip("torch")
+    from handcoach.gestures import _cnn_torch
+
+    X, y = _shapes(96)
+    whole = _small_cnn(3).fit(X, y)
+    real_save = _cnn_torch.save_checkpoint
+    saved = []
+
+    def save_then_stop(path, epoch, *args):
+        real_save(path, epoch, *args)
+        saved.append(epoch)
+        if epoch == 1:
+            raise KeyboardInterrupt  # the machine stops right after the first epoch's checkpoint
+
+    monkeypatch.setattr(_cnn_torch, "save_checkpoint", save_then_stop)
+    ckpt = tmp_path / "work" / "cnn.npz"
+    with pytest.raises(KeyboardInterrupt):
+        _small_cnn(3).fit(X, y, checkpoint=ckpt)
+    with np.load(ckpt, allow_pickle=False) as z:  # plain arrays: no pickle to load
+        assert json.loads(str(z["header"]))["epoch"] == 1
+    resumed = _small_cnn(3).fit(X, y, checkpoint=ckpt)
+    assert saved == [1, 2, 3]  # the second fit trained epochs 2 and 3 only
+    for k, v in whole.weights_.items():
+        np.testing.assert_array_equal(resumed.weights_[k], v, err_msg=k)
+
+
+def test_a_checkpoint_of_other_settings_or_data_is_started_over_with_a_warning(tmp_path):
+    pytest.importorskip("torch")
+    X, y = _shapes(48)
+    ckpt = tmp_path / "cnn.npz"
+    _small_cnn(1).fit(X, y, checkpoint=ckpt)
+    with pytest.warns(UserWarning, match="another training .*settings"):
+        longer = _small_cnn(2).fit(X, y, checkpoint=ckpt)
+    fresh = _small_cnn(2).fit(X, y)
+    np.testing.assert_array_equal(longer.weights_["out.w"], fresh.weights_["out.w"])
+    with pytest.warns(UserWarning, match="another training .*data"):
+        _small_cnn(2).fit(X[::-1], y[::-1], checkpoint=ckpt)
+
+
+def test_a_file_that_is_not_a_checkpoint_is_named(tmp_path):
+    pytest.importorskip("torch")
+    X, y = _shapes(48)
+    bad = tmp_path / "cnn.npz"
+    bad.write_bytes(b"not a zip file")
+    with pytest.raises(ValueError, match=r"cnn\.npz: not a CNN training checkpoint"):
+        _small_cnn(1).fit(X, y, checkpoint=bad)
+
+
 @pytest.mark.parametrize("kind", ["svm", "cnn"])
 def test_windows_classified_together_get_each_windows_own_answer(kind, synth_model, synth_clips):
     from handcoach.datasets import list_clips

@@ -10,7 +10,7 @@ def test_train_then_evaluate_from_the_command_line(synth_clips, tmp_path, capsys
     assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "cross-validation (2 folds grouped by clip)" in out and "chosen: C=" in out
-    assert model.is_file()
+    assert model.is_file() and not (tmp_path / "model.work").exists()  # its work folder is gone
     report = tmp_path / "report"
     assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(report), "--quiet"]) == 0
     out = capsys.readouterr().out
@@ -230,3 +230,25 @@ def test_train_gestures_threshold_and_c_mistakes_are_one_line_errors(argv, messa
     model = tmp_path / "model"
     assert main(["train-gestures", str(synth_clips), "-o", str(model), "--quiet", *argv]) == 2
     assert message in capsys.readouterr().err and not model.exists()
+
+
+def test_train_gestures_with_a_work_folder_cuts_each_clip_once_for_the_runs_that_follow(synth_clips, tmp_path,
+                                                                                      capsys):
+    from handcoach.gestures import load_model
+
+    work = tmp_path / "w"
+    argv = ["train-gestures", str(synth_clips), "--threshold", "0.25", "--C", "0.03", "--quiet",
+            "--work", str(work)]
+    assert main(argv + ["-o", str(tmp_path / "m1"), "--workers", "2"]) == 0
+    first = capsys.readouterr().out
+    assert f"kept the cut windows in {work / 'windows'}" in first and "cut before" not in first
+    assert len(list((work / "windows").glob("*.npz"))) == 5
+    assert main(argv + ["-o", str(tmp_path / "m2")]) == 0
+    second = capsys.readouterr().out
+    assert "reusing the windows" in second and "the windows of 5 of 5 clips were cut before; cutting 0" in second
+    a, b = load_model(tmp_path / "m1"), load_model(tmp_path / "m2")
+    assert a.info["windows"] == b.info["windows"]
+    assert (a.classifier.coef_ == b.classifier.coef_).all()
+    assert main(argv + ["-o", str(tmp_path / "m3"), "--workers", "0"]) == 2
+    assert "--workers must be >= 1. Got 0 instead." in capsys.readouterr().err
+    assert not (tmp_path / "m3").exists()

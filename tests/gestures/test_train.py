@@ -56,3 +56,48 @@ def test_training_says_when_it_chose_the_strictest_threshold_of_its_grid(synth_c
         assert model.classifier.threshold == 0.25
         noted = [line for line in lines if line.startswith("note: 0.25 is the strictest threshold tried")]
         assert len(noted) == (1 if strictest else 0), lines[-3:]
+
+
+def test_a_clip_gives_the_same_windows_alone_in_parallel_or_among_other_clips(synth_clips):
+    from handcoach.gestures.train import _collect
+
+    clips = list_clips(synth_clips)
+    config = TrainConfig(seed=3)
+    together = _collect(clips, config)
+    parallel = _collect(clips, config, workers=2)
+    for k in together:
+        np.testing.assert_array_equal(parallel[k], together[k], err_msg=k)
+    # the no-hand clip (random "none" boxes) cut alone: the same windows as among the others
+    i = [c.name for c in clips].index("empty")
+    alone = _collect([clips[i]], config)
+    np.testing.assert_array_equal(alone["windows"], together["windows"][together["groups"] == i])
+
+
+def test_the_window_cache_reuses_a_clip_cut_before_and_cuts_a_changed_one_again(synth_clips, tmp_path):
+    import shutil
+
+    from handcoach.gestures.train import WindowCache, _collect
+
+    folder = tmp_path / "clips"
+    shutil.copytree(synth_clips, folder)
+    clips = [c for c in list_clips(folder) if c.name in ("c0", "empty")]
+    config = TrainConfig(seed=3)
+    lines = []
+    cache = WindowCache(tmp_path / "windows", log=lines.append)
+    first = _collect(clips, config, cache=cache)
+    assert len(list((tmp_path / "windows").glob("*.npz"))) == 2 and not lines
+    again = _collect(clips, config, cache=cache)
+    assert any("2 of 2 clips were cut before" in line for line in lines)
+    for k in first:
+        np.testing.assert_array_equal(again[k], first[k], err_msg=k)
+    # another setting of the cut, and a changed annotation, are cut again
+    assert cache.get(clips[0], TrainConfig(seed=4)) is None
+    ann = folder / "c0.json"
+    ann.write_text(ann.read_text().replace('"fps"', ' "fps"', 1))
+    assert cache.get(list_clips(folder)[0], config) is None and cache.get(clips[1], config) is not None
+    # a damaged entry is cut again, and said so
+    entry = next(p for p in (tmp_path / "windows").glob("empty-*.npz"))
+    entry.write_bytes(b"damaged")
+    lines.clear()
+    assert cache.get(clips[1], config) is None
+    assert any("unreadable cached windows" in line and "empty" in line for line in lines)
