@@ -145,9 +145,10 @@ def _collect(clips, config, progress=None, cache=None, workers=1):
     `WindowCache`) keeps and reuses each clip's windows, ``workers`` cut that many clips at
     once (the same windows as one)."""
     parts = [None] * len(clips)
+    paths = [cache.path(clip, config) for clip in clips] if cache is not None else None
     todo = []
     for ci, clip in enumerate(clips):
-        parts[ci] = cache.get(clip, config) if cache is not None else None
+        parts[ci] = cache.get(clip, config, paths[ci]) if cache is not None else None
         if parts[ci] is None:
             todo.append(ci)
         elif progress is not None:
@@ -159,7 +160,7 @@ def _collect(clips, config, progress=None, cache=None, workers=1):
     def done(ci, part):
         parts[ci] = part
         if cache is not None:
-            cache.put(clips[ci], config, part)
+            cache.put(clips[ci], config, part, paths[ci])
 
     if workers > 1 and len(todo) > 1:
         from joblib import Parallel, delayed
@@ -266,11 +267,11 @@ class WindowCache:
     training again on the same clips (another threshold, another classifier, a run stopped part
     way) does not cut them again.
 
-    An entry is found by a digest of the clip's bytes (video or frame files, annotation), of the
-    settings that shape the cut (`TrainConfig`'s recogniser, frame step, margins, jitter, seed)
-    and of the source of the code that cuts (`HandFinder`'s stages): a changed clip, setting or
-    stage is cut again. Entries are written atomically; one that cannot be read is cut again
-    (said on ``log``)."""
+    An entry is found by a digest of the clip's files (the video's or frame files' size and
+    modification time, the annotation's bytes), of the settings that shape the cut
+    (`TrainConfig`'s recogniser, frame step, margins, jitter, seed) and of the source of the
+    code that cuts (`HandFinder`'s stages): a changed clip, setting or stage is cut again.
+    Entries are written atomically; one that cannot be read is cut again (said on ``log``)."""
 
     def __init__(self, folder, log=print):
         self.folder = Path(folder)
@@ -297,7 +298,8 @@ class WindowCache:
         h = hashlib.blake2b(digest_size=16)
         files = clip._frame_files if clip._frame_files else [clip.path]
         for f in files:
-            h.update(Path(f).read_bytes())
+            st = Path(f).stat()
+            h.update(f"{Path(f).resolve()}:{st.st_size}:{st.st_mtime_ns};".encode())
         ann = _annotation_path(clip.path)
         if ann.exists():
             h.update(ann.read_bytes())
@@ -307,13 +309,15 @@ class WindowCache:
         h.update(self._code_digest().encode())
         return h.hexdigest()
 
-    def _path(self, clip, config):
+    def path(self, clip, config) -> Path:
+        """Where ``clip``'s entry under ``config`` is (or goes)."""
         stem = Path(clip.path).stem or Path(clip.path).name
         return self.folder / f"{stem}-{self.key(clip, config)[:20]}.npz"
 
-    def get(self, clip, config):
-        """The clip's arrays, or None if they were not cut under ``config``."""
-        path = self._path(clip, config)
+    def get(self, clip, config, path=None):
+        """The clip's arrays, or None if they were not cut under ``config`` (``path``: its
+        `path`, if known)."""
+        path = self.path(clip, config) if path is None else path
         if not path.exists():
             return None
         try:
@@ -323,8 +327,9 @@ class WindowCache:
             self.log(f"{path}: unreadable cached windows ({type(exc).__name__}: {exc}); cutting {clip.path} again")
             return None
 
-    def put(self, clip, config, part) -> None:
-        path = self._path(clip, config)
+    def put(self, clip, config, part, path=None) -> None:
+        """Keep ``part`` (`_collect_clip`'s arrays) as ``clip``'s entry under ``config``."""
+        path = self.path(clip, config) if path is None else path
         self.folder.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".tmp.npz")
         np.savez(tmp, **part)

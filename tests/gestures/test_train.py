@@ -1,3 +1,5 @@
+import os
+
 import numpy as np
 import pytest
 
@@ -95,6 +97,10 @@ def test_the_window_cache_reuses_a_clip_cut_before_and_cuts_a_changed_one_again(
     ann = folder / "c0.json"
     ann.write_text(ann.read_text().replace('"fps"', ' "fps"', 1))
     assert cache.get(list_clips(folder)[0], config) is None and cache.get(clips[1], config) is not None
+    video = folder / "empty.mkv"  # and a video written again
+    os.utime(video, ns=(video.stat().st_atime_ns, video.stat().st_mtime_ns + 1_000_000_000))
+    assert cache.get(clips[1], config) is None
+    os.utime(video, ns=(video.stat().st_atime_ns, video.stat().st_mtime_ns - 1_000_000_000))
     # a damaged entry is cut again, and said so
     entry = next(p for p in (tmp_path / "windows").glob("empty-*.npz"))
     entry.write_bytes(b"damaged")
