@@ -42,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "together); prints how many windows each contributed")
     parser.add_argument("-o", "--output", type=Path, required=True, metavar="MODEL",
                         help="model file to write (exactly this path)")
-    parser.add_argument("--folds", type=int, default=4, metavar="N",
+    parser.add_argument("--folds", type=int, default=None, metavar="N",
                         help="cross-validation folds, grouped by clip (default 4)")
     parser.add_argument("--threshold", type=float, default=None, metavar="T",
                         help="no cross-validation: one fit at this 'none' threshold (with the SVMs, "
@@ -163,7 +163,12 @@ def run(args) -> int:
             raise ValueError("--C is a setting of the SVMs; --classifier cnn has none.")
     elif args.C is not None:
         raise ValueError("--C is used with --threshold only (cross-validation picks C otherwise).")
-    config = TrainConfig(recognizer=recognizer, n_splits=max(2, args.folds), frame_step=args.frame_step,
+    if args.folds is not None and args.threshold is not None:
+        raise ValueError("--folds sets the cross-validation that --threshold skips: give one of them.")
+    if args.folds is not None and args.folds < 2:
+        raise ValueError(f"--folds must be >= 2 (or --threshold T: no cross-validation). Got {args.folds} instead.")
+    folds = 4 if args.folds is None else args.folds
+    config = TrainConfig(recognizer=recognizer, n_splits=folds, frame_step=args.frame_step,
                          threshold_grid=threshold_grid,
                          seed=args.seed, select=args.select, jitter=args.jitter, lbp=lbp,
                          classifier=args.classifier, cnn=cnn)

@@ -225,6 +225,8 @@ def test_train_gestures_at_a_given_threshold_fits_once_without_cross_validation(
     (["--C", "0.03"], "--C is used with --threshold only"),
     (["--threshold", "nan", "--C", "0.03"], "--threshold must be a finite number"),
     (["--threshold", "0.25", "--C", "0"], "--C must be a number > 0"),
+    (["--threshold", "0.25", "--C", "0.03", "--folds", "3"], "--folds sets the cross-validation that --threshold skips"),
+    (["--folds", "1"], "--folds must be >= 2"),
 ])
 def test_train_gestures_threshold_and_c_mistakes_are_one_line_errors(argv, message, synth_clips, tmp_path, capsys):
     model = tmp_path / "model"
