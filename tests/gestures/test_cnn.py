@@ -168,29 +168,8 @@ def test_an_exported_network_gives_the_logits_of_the_torch_network():
     np.testing.assert_allclose(forward(_cnn_torch.export(net, (16, 16)), inp), ref, rtol=1e-4, atol=1e-5)
 
 
-def test_the_cnn_learns_to_tell_two_drawn_shapes_apart():
-    pytest.importorskip("torch")
-    rng = np.random.default_rng(5)
-    X, y = [], []
-    for i in range(240):
-        w = np.zeros((16, 16), np.float32)
-        lab = ["bar", "square", "none"][i % 3]
-        r, c = rng.integers(2, 6, 2)
-        if lab == "bar":
-            w[r:r + 9, c + 3:c + 6] = rng.uniform(80, 200)
-        elif lab == "square":
-            w[r:r + 7, c:c + 7] = rng.uniform(80, 200)
-        else:
-            w[:] = rng.uniform(1, 255, (16, 16)) * (rng.random((16, 16)) < 0.1)
-        X.append(w.ravel())
-        y.append(lab)
-    X, y = np.asarray(X), np.asarray(y)
-    clf = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=15, batch_size=16, random_state=0).fit(X[:180], y[:180])
-    assert list(clf.gestures_) == ["bar", "square"]
-    assert np.mean(clf.predict(X[180:]) == y[180:]) >= 0.9
-
-
 def _shapes(n, seed=5):
+    """n flattened 16 x 16 windows: a bar, a square or speckle ("none"), in turn."""
     rng = np.random.default_rng(seed)
     X, y = [], []
     for i in range(n):
@@ -206,6 +185,14 @@ def _shapes(n, seed=5):
         X.append(w.ravel())
         y.append(lab)
     return np.asarray(X), np.asarray(y)
+
+
+def test_the_cnn_learns_to_tell_two_drawn_shapes_apart():
+    pytest.importorskip("torch")
+    X, y = _shapes(240)
+    clf = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=15, batch_size=16, random_state=0).fit(X[:180], y[:180])
+    assert list(clf.gestures_) == ["bar", "square"]
+    assert np.mean(clf.predict(X[180:]) == y[180:]) >= 0.9
 
 
 def _small_cnn(epochs):
