@@ -258,8 +258,8 @@ def _collect_clip(clip, config, progress=None):
             add(finder.window((x, y, side, side), restrict=False), NONE)
     side = config.recognizer.window_side
     return {"windows": np.stack(wins) if wins else np.zeros((0, side, side), np.uint8),
-            "labels": np.asarray(labels) if labels else np.zeros(0, "<U1"), "frames": np.asarray(frames, dtype=np.int64),
-            "tracks": np.asarray(tracks, dtype=np.int64)}
+            "labels": np.asarray(labels) if labels else np.zeros(0, "<U1"),
+            "frames": np.asarray(frames, dtype=np.int64), "tracks": np.asarray(tracks, dtype=np.int64)}
 
 
 class WindowCache:
@@ -304,8 +304,7 @@ class WindowCache:
         if ann.exists():
             h.update(ann.read_bytes())
         cut = {k: v for k, v in asdict(config).items() if k in _CUT_FIELDS}
-        h.update(json.dumps(cut, sort_keys=True, default=str).encode())
-        h.update(json.dumps(_clip_seed(clip, config.seed)).encode())
+        h.update(json.dumps(cut, sort_keys=True, default=str).encode())  # with path and annotation: its seed
         h.update(self._code_digest().encode())
         return h.hexdigest()
 
