@@ -21,6 +21,12 @@ threshold the replay is the run itself; at the others the tracks stay those of t
 hand's colour model learns from the tracks read as gestures, so a real run at another threshold
 tracks a little differently). They show what a stricter or looser threshold trades
 (``report.md``'s table, ``operating.png``).
+
+On clips with annotated boxes, the figures at the annotated boxes as well (`annotated_boxes`):
+the classifier reads the window at each frame's annotated box and a decoder of the model's
+settings decodes those labels alone. Against the pipeline on the same clips it splits what is
+missed between the boxes (ROI and tracking) and the classifier: on the held-out renders of
+issue 5 the 40-clip SVMs detected 66.5 % with their own boxes and 78 % at the annotated ones.
 """
 from __future__ import annotations
 
@@ -36,7 +42,7 @@ import numpy as np
 from handcoach.gestures.pipeline import GestureRecognizer
 from handcoach.gestures.roi import box_iou
 
-__all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "CNN_OPERATING_THRESHOLDS", "match_segments", "evaluate",
+__all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "CNN_OPERATING_THRESHOLDS", "match_segments", "evaluate", "annotated_boxes",
            "summarise", "by_groups", "operating_points"]
 
 PRE_MARGIN_S = 0.2
@@ -107,12 +113,24 @@ def match_segments(segments, events, fps):
 
 
 def _clip_run(recognizer, clip):
-    """Run the recogniser over one clip; per-clip raw results."""
+    """Run the recogniser over one clip; per-clip raw results.
+
+    On a clip with annotated boxes the classifier also reads the window at the annotated box
+    of every frame (cut from the same frame and moving mask as the pipeline's, after it), and a
+    hold decoder of the model's settings decodes those labels on their own ("none" where the
+    frame has no box): ``boxed_events`` and ``boxed_pred`` — what the recogniser would do were
+    its boxes the annotated ones (`evaluate`'s ``annotated_boxes``)."""
+    from handcoach.gestures.pipeline import make_decoder
+
     ann = clip.annotation
     boxes = {b.frame: b.as_xywh() for b in (ann.boxes if ann is not None else ())}
     recognizer.reset()
     events, truth, pred, times, tracks = [], [], [], [], []
     roi_iou, track_iou = [], []
+    boxed_events, boxed_pred, boxed_frames = [], [], []
+    none = recognizer.model.classifier.none_label
+    steady = bool(recognizer.model.config.decoder.get("steady", False))
+    boxed = make_decoder(recognizer.model.config, recognizer.model.classifier.threshold) if boxes else None
     frames0, secs0 = recognizer.frames, recognizer.seconds
     try:
         for i, t, frame in clip.frames():
@@ -127,6 +145,19 @@ def _clip_run(recognizer, clip):
             if i in boxes:
                 roi_iou.append(box_iou(last.roi_box, boxes[i]))
                 track_iou.append(box_iou(last.box, boxes[i]))
+            if boxed is not None:
+                label, score, named = none, 0.0, none
+                win = recognizer.finder.window(boxes[i]) if i in boxes else None
+                if win is not None:
+                    label, score, s = recognizer.classify(win)
+                    named = recognizer._gestures[int(np.argmax(s))]
+                    boxed_pred.append(label)
+                    boxed_frames.append(i)
+                seen = named if steady else label
+                ev = boxed.update(t, [(0, seen, score)]) if recognizer.model.config.per_track_holds \
+                    else boxed.update(t, seen, score)
+                if ev is not None:
+                    boxed_events.append((i, ev))
     except ValueError as exc:
         msg = str(exc)
         raise ValueError(msg if str(clip.path) in msg else f"{clip.path}: {msg}") from None
@@ -134,6 +165,33 @@ def _clip_run(recognizer, clip):
         "events": events, "truth": truth, "pred": pred, "roi_iou": roi_iou, "track_iou": track_iou,
         "frames": recognizer.frames - frames0, "seconds": recognizer.seconds - secs0,
         "times": times, "tracks": tracks,
+        "boxed_events": boxed_events if boxed is not None else None,
+        "boxed_pred": boxed_pred, "boxed_frames": boxed_frames,
+    }
+
+
+def annotated_boxes(clips, runs) -> dict | None:
+    """The recogniser with the annotated boxes for its own (`_clip_run`'s ``boxed_events``),
+    over the clips that have boxes, beside the pipeline on the same clips and frames: how much
+    of what is missed the boxes lose and how much the classifier. None without boxed clips."""
+    idx = [k for k, r in enumerate(runs) if r.get("boxed_events") is not None]
+    if not idx:
+        return None
+    cl = [clips[k] for k in idx]
+    pipe = summarise(cl, [runs[k] for k in idx])
+    box = summarise(cl, [{"events": runs[k]["boxed_events"]} for k in idx])
+    n = right_box = right_pipe = 0
+    for k in idx:
+        r = runs[k]
+        for i, label in zip(r["boxed_frames"], r["boxed_pred"]):
+            n += 1
+            right_box += label == r["truth"][i]
+            right_pipe += r["pred"][i] == r["truth"][i]
+    keys = ("mean_detection_rate", "detection_rate", "false_alarms", "false_alarms_per_minute", "latency_median_s")
+    return {
+        "clips": len(cl), "segments": box["segments"], "minutes": box["minutes"], "boxed_frames": n,
+        "annotated": {**{k: box[k] for k in keys}, "frame_accuracy": right_box / n if n else None},
+        "pipeline": {**{k: pipe[k] for k in keys}, "frame_accuracy": right_pipe / n if n else None},
     }
 
 
@@ -337,6 +395,7 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
         "model": {"classifier": model.info.get("classifier", "svm"), "C": model.info.get("C"),
                   "threshold": float(model.classifier.threshold)},
         "operating_points": operating_points(model, clips, runs),
+        "annotated_boxes": annotated_boxes(clips, runs),
     })
     conditions = {}
     for key, groups in _meta_groups(clips).items():
@@ -403,7 +462,17 @@ def headline(report) -> str:
         f"p90 {num(report['latency_p90_s'])} s\n"
         f"frame accuracy {pct(report['frame_accuracy'])}   ROI IoU {num(report['roi_iou_mean'])}   "
         f"tracking IoU {num(report['track_iou_mean'])}   {num(report['fps'], '{:.0f}')} frames/s"
-    )
+    ) + _boxed_line(report.get("annotated_boxes"), pct, num)
+
+
+def _boxed_line(b, pct, num) -> str:
+    if not b:
+        return ""
+    a, p = b["annotated"], b["pipeline"]
+    return (f"\nat the annotated boxes ({b['clips']} clips with boxes; the pipeline's own boxes in brackets): "
+            f"detection {pct(a['mean_detection_rate'])} ({pct(p['mean_detection_rate'])}), false alarms "
+            f"{num(a['false_alarms_per_minute'])}/min ({num(p['false_alarms_per_minute'])}), accuracy on the "
+            f"{b['boxed_frames']} boxed frames {pct(a['frame_accuracy'])} ({pct(p['frame_accuracy'])})")
 
 
 def _write_report(report_dir: Path, clips, runs, report):
@@ -453,6 +522,19 @@ def _markdown(r) -> str:
               "|---" * (len(r["confusion_labels"]) + 1) + "|"]
     for lab, row in zip(r["confusion_labels"], r["confusion"]):
         lines.append(f"| {lab} | " + " | ".join(str(v) for v in row) + " |")
+    b = r.get("annotated_boxes")
+    if b:
+        lines += ["", "## At the annotated boxes (the boxes' share of the misses)", "",
+                  f"The classifier on the window at each frame's annotated box, decoded alone (\"none\" "
+                  f"where a frame has no box), against the whole pipeline on the same {b['clips']} clips "
+                  f"({b['segments']} segments, {b['minutes']:.2f} min, {b['boxed_frames']} boxed frames).", "",
+                  "| boxes | mean detection | false alarms/min | accuracy on boxed frames | "
+                  + " | ".join(b["annotated"]["detection_rate"]) + " |",
+                  "|---" * (4 + len(b["annotated"]["detection_rate"])) + "|"]
+        for name, key in (("annotated", "annotated"), ("the pipeline's", "pipeline")):
+            v = b[key]
+            lines.append(f"| {name} | {pct(v['mean_detection_rate'])} | {num(v['false_alarms_per_minute'], '{:.2f}')} "
+                         f"| {pct(v['frame_accuracy'])} | " + " | ".join(pct(x) for x in v["detection_rate"].values()) + " |")
     if r["conditions"]:
         lines += ["", "## By condition (clip meta fields)", "",
                   "| field | value | clips | segments | mean detection | false alarms/min | latency median |",

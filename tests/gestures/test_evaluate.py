@@ -130,3 +130,53 @@ def test_a_frame_of_the_wrong_size_names_the_clip_and_writes_nothing(synth_model
     with pytest.raises(ValueError, match="bad.mkv.*160x100"):
         evaluate(synth_model, [Bad()], tmp_path / "r", progress=False, log=lambda *a: None)
     assert not (tmp_path / "r").exists()
+
+
+def _with_boxes(src, dst, change):
+    """A copy of the clip folder ``src`` in ``dst`` whose annotations' boxes are ``change(boxes,
+    frame_size)``."""
+    import shutil
+
+    dst.mkdir()
+    for p in src.iterdir():
+        if p.suffix == ".json":
+            data = json.loads(p.read_text())
+            data["boxes"] = change(data.get("boxes", []), data["frame_size"])
+            (dst / p.name).write_text(json.dumps(data))
+        elif p.is_file():
+            shutil.copy(p, dst / p.name)
+    return dst
+
+
+def test_at_the_annotated_boxes_each_box_is_read_and_decoded_beside_the_pipeline(synth_clips, synth_model, tmp_path):
+    clips = list_clips(synth_clips)
+    report = evaluate(synth_model, clips, tmp_path / "r", progress=False, log=lambda *a: None)
+    b = report["annotated_boxes"]
+    assert b["clips"] == 4 and b["segments"] == 20  # the clip without a hand has no boxes
+    assert 0 < b["boxed_frames"] <= sum(len(c.annotation.boxes) for c in clips)
+    # every segment is in a boxed clip: the pipeline's side is the report's own
+    assert b["pipeline"]["mean_detection_rate"] == report["mean_detection_rate"]
+    assert b["annotated"]["mean_detection_rate"] > 0.5  # the drawn hands, at their own boxes
+    assert "At the annotated boxes" in (tmp_path / "r" / "report.md").read_text()
+
+
+def test_annotated_boxes_away_from_the_hand_detect_nothing_and_leave_the_pipeline_alone(
+        synth_clips, synth_model, tmp_path):
+    def far(boxes, size):  # the same box in the frame's corner farthest from the hand
+        w, h = size
+        return [[f, 0 if x + bw / 2 > w / 2 else w - bw, 0 if y + bh / 2 > h / 2 else h - bh, bw, bh]
+                for f, x, y, bw, bh in boxes]
+
+    clips = list_clips(_with_boxes(synth_clips, tmp_path / "far", far))
+    report = evaluate(synth_model, clips, tmp_path / "r", progress=False, log=lambda *a: None)
+    here = evaluate(synth_model, list_clips(synth_clips), tmp_path / "r0", progress=False, log=lambda *a: None)
+    assert report["annotated_boxes"]["annotated"]["mean_detection_rate"] == 0.0
+    assert report["mean_detection_rate"] == here["mean_detection_rate"] > 0.5
+
+
+def test_without_annotated_boxes_there_are_no_figures_at_them(synth_clips, synth_model, tmp_path):
+    clips = list_clips(_with_boxes(synth_clips, tmp_path / "nobox", lambda boxes, size: []))
+    report = evaluate(synth_model, clips, tmp_path / "r", progress=False, log=lambda *a: None)
+    assert report["annotated_boxes"] is None
+    assert "At the annotated boxes" not in (tmp_path / "r" / "report.md").read_text()
+    assert report["mean_detection_rate"] is not None
