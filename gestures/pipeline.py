@@ -37,7 +37,11 @@ class RecognizerConfig:
     box_margin: float = 0.15
     """The square window's side is ``(1 + box_margin) * max(w, h)`` of the hand box."""
     mask_background: bool = True
-    """Blank the subtracted background inside the window (the descriptor ignores it)."""
+    """Blank the subtracted background inside the window (the descriptor ignores it). Measured
+    (issue 5; 40 clips, five held-out sets, 245 segments): without it 55.5 % detected with 11.6
+    false alarms per minute against 66.5 % with 8.4. Two other masks were no better: the moving
+    mask closed and its holes filled (a hand at rest keeps only its outline; 63.6 % / 8.2), and
+    that with the learnt skin colour's pixels added (63.8 % / 8.1)."""
     freeze_margin: float = 0.5
     """The background stops learning inside the tracked box grown by this fraction."""
     max_tracks: int = 5

@@ -85,6 +85,15 @@ class TrainConfig:
     detection 62.1 % / 62.0 % -> 70.1 % / 63.0 %, false alarms 2.11 / 3.78 -> 2.11 / 4.32 per
     minute; through the camera channel (c40 model, 8 scripted subjects) precision 63.0 % both,
     coverage 38.9 % -> 42.4 %. 0: the annotated box only."""
+    jitter_shift: float = 0.1
+    """The jittered boxes' centres move by up to this fraction of the box's width and height."""
+    jitter_scale: float = 0.15
+    """The jittered boxes' sides are scaled by ``exp(u)``, ``u`` uniform in +-this. Wider
+    jitter, to match the tracker's boxes (on held-out renders the annotated box's width is
+    0.6-1.05 of the tracked one's, its centre -0.16-0.12 of its width off, quartiles), was
+    measured worse (issue 5: 40 clips, five held-out sets, 245 segments; ``jitter_shift`` 0.25,
+    ``jitter_scale`` 0.4): 67.7 % detected with 12.0 false alarms per minute against 66.5 % with
+    8.4, and 60 % / 5.5 at threshold 0.75 against 62 % / 5.3 at 0.625."""
     seed: int = 0
     """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
     classifier: str = "svm"
@@ -104,6 +113,10 @@ class TrainConfig:
             if isinstance(v, bool) or not isinstance(v, int) or (v < low and not (name == "n_splits" and v == 0)):
                 also = " (or 0: no cross-validation)" if name == "n_splits" else ""
                 raise ValueError(f"The '{name}' field of TrainConfig must be an int >= {low}{also}. Got {v!r} instead.")
+        for name in ("jitter_shift", "jitter_scale"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
+                raise ValueError(f"The '{name}' field of TrainConfig must be a number in [0, 1]. Got {v!r} instead.")
         if not self.C_grid or any(not (isinstance(c, (int, float)) and c > 0) for c in self.C_grid):
             raise ValueError(f"The 'C_grid' field of TrainConfig must be numbers > 0. Got {self.C_grid!r} instead.")
         if self.select not in ("events", "frames"):
@@ -238,8 +251,8 @@ def _collect_clip(clip, config, progress=None):
                 add(finder.window(box, restrict=False), gesture)
                 bx, by, bw, bh = box
                 for _ in range(config.jitter):
-                    dx, dy = rng.uniform(-0.1, 0.1, 2)
-                    sw, sh = np.exp(rng.uniform(-0.15, 0.15, 2))
+                    dx, dy = rng.uniform(-config.jitter_shift, config.jitter_shift, 2)
+                    sw, sh = np.exp(rng.uniform(-config.jitter_scale, config.jitter_scale, 2))
                     jw, jh = bw * sw, bh * sh
                     jx = bx + bw / 2 + dx * bw - jw / 2
                     jy = by + bh / 2 + dy * bh - jh / 2
@@ -335,7 +348,8 @@ class WindowCache:
         os.replace(tmp, path)
 
 
-_CUT_FIELDS = ("recognizer", "frame_step", "edge_margin_s", "min_overlap", "random_none_per_clip", "jitter", "seed")
+_CUT_FIELDS = ("recognizer", "frame_step", "edge_margin_s", "min_overlap", "random_none_per_clip", "jitter", "jitter_shift",
+               "jitter_scale", "seed")
 
 
 def replay_events(clips, decisions, gestures, threshold, collected, config):

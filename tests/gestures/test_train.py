@@ -107,3 +107,16 @@ def test_the_window_cache_reuses_a_clip_cut_before_and_cuts_a_changed_one_again(
     lines.clear()
     assert cache.get(clips[1], config) is None
     assert any("unreadable cached windows" in line and "empty" in line for line in lines)
+
+
+def test_the_jitter_range_moves_the_jittered_boxes_and_is_checked(synth_clips):
+    clips = list_clips(synth_clips)[:1]
+    narrow = collect_windows(clips, TrainConfig(seed=3, jitter=2))
+    still = collect_windows(clips, TrainConfig(seed=3, jitter=2, jitter_shift=0.0, jitter_scale=0.0))
+    wide = collect_windows(clips, TrainConfig(seed=3, jitter=2, jitter_shift=0.4, jitter_scale=0.5))
+    assert len(narrow[0]) == len(still[0]) == len(wide[0])  # as many windows, other boxes
+    moved = lambda a, b: float(np.mean(np.abs(a[0].astype(int) - b[0])))  # noqa: E731
+    assert 0 < moved(narrow, still) < moved(wide, still)
+    for bad in (-0.1, 1.5, True):
+        with pytest.raises(ValueError, match="'jitter_shift' field"):
+            TrainConfig(jitter_shift=bad)
