@@ -26,7 +26,8 @@ On clips with annotated boxes, the figures at the annotated boxes as well (`anno
 the classifier reads the window at each frame's annotated box and a decoder of the model's
 settings decodes those labels alone. Against the pipeline on the same clips it splits what is
 missed between the boxes (ROI and tracking) and the classifier: on the held-out renders of
-issue 5 the 40-clip SVMs detected 66.5 % with their own boxes and 78 % at the annotated ones.
+issue 5 (five sets, the 40 clips with boxes, 245 segments) the 40-clip SVMs detected 66.5 % with
+9.0 false alarms per minute with their own boxes, 77.8 % with 5.5 at the annotated ones.
 """
 from __future__ import annotations
 
