@@ -41,6 +41,8 @@ def test_compiled_counts_equal_scikit_image_codes(method, P, R):
             np.testing.assert_array_equal(t._describe_lbp(img), skimage_counts(t, img))
 
 
+# the reference is scikit-image on a float image, which warns that floats may count unexpectedly
+@pytest.mark.filterwarnings("ignore:Applying `local_binary_pattern` to floating-point images")
 def test_float_windows_are_counted_as_scikit_image_counts_them():
     rng = np.random.default_rng(1)
     t = LBPTransformer(window_shape=(20, 20)).fit(np.zeros((1, 400)))
