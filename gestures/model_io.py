@@ -7,6 +7,8 @@ The file at exactly the path given (no suffix added) holds:
   what training measured;
 - ``coef``, ``intercept``: the five SVMs as float64 arrays;
 - ``classes``, ``gestures``: labels as fixed-width unicode arrays;
+- ``box_scorer`` (optional, SVM models trained with ``--box-choice``): the float64 weights and,
+  last, the intercept of the box scorer (`handcoach.gestures.train.fit_box_scorer`);
 - or, for a CNN model (header ``"classifier": {"kind": "cnn", ...}``, descriptor ``"kind":
   "pixels"``), ``cnn.<layer>.w`` / ``cnn.<layer>.b`` float32 arrays (`cnn.weight_shapes`) in
   place of ``coef`` and ``intercept``.
@@ -57,6 +59,9 @@ class GestureModel:
     descriptor: LBPTransformer
     classifier: GestureSVMs
     info: dict = field(default_factory=dict)
+    box_scorer: np.ndarray | None = None
+    """``(n_features + 1,)``: weights and intercept of the box scorer (`TrainConfig.box_choice`),
+    or None: each track is read at its own box."""
 
 
 def save_model(model: GestureModel, path) -> Path:
@@ -81,6 +86,8 @@ def save_model(model: GestureModel, path) -> Path:
         classifier = {k: _jsonable(getattr(c, k)) for k in _CLASSIFIER_PARAMS}
         weights = {"coef": np.asarray(c.coef_, dtype=np.float64),
                    "intercept": np.asarray(c.intercept_, dtype=np.float64)}
+        if model.box_scorer is not None:
+            weights["box_scorer"] = np.asarray(model.box_scorer, dtype=np.float64)
     header = {
         "format": MODEL_FORMAT,
         "version": MODEL_VERSION,
@@ -200,7 +207,12 @@ def load_model(path) -> GestureModel:
     classifier.n_features_in_ = n_feat
     classifier._has_none = bool(np.any(classes == classifier.none_label))
     classifier._prepare()
-    return GestureModel(config, descriptor, classifier, header.get("info", {}))
+    scorer = arrays.get("box_scorer")
+    if scorer is not None and (scorer.shape != (n_feat + 1,) or scorer.dtype != np.float64
+                               or not np.all(np.isfinite(scorer))):
+        raise ValueError(f"{path}: damaged gesture model (its box scorer must be {n_feat + 1} finite float64 "
+                         f"weights; got {scorer.dtype} {scorer.shape}).")
+    return GestureModel(config, descriptor, classifier, header.get("info", {}), box_scorer=scorer)
 
 
 def _load_cnn(path, header, arrays) -> GestureModel:

@@ -22,7 +22,7 @@ from handcoach.gestures.decoder import GestureEvent, HoldDecoder, TrackHolds
 from handcoach.gestures.roi import ColourEdgeROI, MotionROI, SkinBox, box_iou
 from handcoach.gestures.tracking import HandTracker
 
-__all__ = ["RecognizerConfig", "STEADY_DECODER", "HandFinder", "HandObservation", "GestureRecognizer", "FrameResult",
+__all__ = ["RecognizerConfig", "STEADY_DECODER", "BOX_CANDIDATES", "candidate_boxes", "HandFinder", "HandObservation", "GestureRecognizer", "FrameResult",
            "iter_capture"]
 
 
@@ -142,6 +142,19 @@ class RecognizerConfig:
         d = {"skin": None, "skin_regions": 0, **d}
         # a saved configuration without the setting decoded the best track only
         return cls(**{"per_track_holds": False, **d})
+
+
+BOX_CANDIDATES = ((0.0, 0.0, 1.0), (0.0, 0.0, 0.85), (0.0, 0.0, 1.18), (0.15, 0.0, 1.0), (-0.15, 0.0, 1.0),
+                  (0.0, 0.15, 1.0), (0.0, -0.15, 1.0))
+"""The boxes a model with a box scorer (`TrainConfig.box_choice`) reads a track at: ``(dx, dy,
+scale)`` — the centre moved by ``dx`` and ``dy`` of the track box's sides, the sides scaled."""
+
+
+def candidate_boxes(box) -> list:
+    """`BOX_CANDIDATES` about ``box`` ``(x, y, w, h)``; the first is ``box`` itself."""
+    x, y, w, h = box
+    cx, cy = x + w / 2, y + h / 2
+    return [(cx + dx * w - w * s / 2, cy + dy * h - h * s / 2, w * s, h * s) for dx, dy, s in BOX_CANDIDATES]
 
 
 STEADY_DECODER = {"k": 6, "release": 3, "steady": True}
@@ -454,6 +467,8 @@ class GestureRecognizer:
                 )
             self.vocabulary = tuple(g for g in self._gestures if g in vocabulary)
             self._mask = np.array([0.0 if g in vocabulary else -np.inf for g in self._gestures])
+        scorer = getattr(model, "box_scorer", None)
+        self._box_w = None if scorer is None else np.asarray(scorer[:-1], float)  # the intercept ranks nothing
         self._threshold = float(model.classifier.threshold)
         self._reuse = float(model.config.reuse_tolerance)
         self.last: FrameResult | None = None
@@ -489,10 +504,24 @@ class GestureRecognizer:
         return [(self._gestures[i] if s[i] >= self._threshold else none, float(s[i]), s)
                 for i, s in zip(best.tolist(), S)]
 
+    def _choose_box(self, tid, box, win):
+        """``(tid, box, window)`` at the candidate box about the track's that the model's box
+        scorer rates highest (the track's own on a tie)."""
+        best = (float(self._descriptor.describe(win) @ self._box_w), box, win)
+        for b in candidate_boxes(box)[1:]:
+            w = self.finder.window(b)
+            if w is not None:
+                q = float(self._descriptor.describe(w) @ self._box_w)
+                if q > best[0]:
+                    best = (q, b, w)
+        return tid, best[1], best[2]
+
     def process(self, frame: np.ndarray, t: float) -> list[GestureEvent]:
         """Process one frame at time ``t`` (seconds); returns the holds that started on it."""
         start = time.perf_counter()
         obs = self.finder(frame, t)
+        if self._box_w is not None:
+            obs.tracks = [self._choose_box(*track) for track in obs.tracks]
         best = None  # (score, label, box, named) of the most gesture-like track
         cache = {}
         seen = []  # (track_id, label, score) of every track, for per-track holds

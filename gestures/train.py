@@ -40,7 +40,7 @@ from handcoach.gestures.model_io import GestureModel
 from handcoach.gestures.pipeline import HandFinder, RecognizerConfig
 from handcoach.gestures.roi import box_iou
 
-__all__ = ["TrainConfig", "WindowCache", "collect_windows", "train_model"]
+__all__ = ["TrainConfig", "WindowCache", "collect_windows", "train_model", "fit_box_scorer"]
 
 NONE = "none"
 
@@ -94,6 +94,15 @@ class TrainConfig:
     measured worse (issue 5: 40 clips, five held-out sets, 245 segments; ``jitter_shift`` 0.25,
     ``jitter_scale`` 0.4): 67.7 % detected with 12.0 false alarms per minute against 66.5 % with
     8.4, and 60 % / 5.5 at threshold 0.75 against 62 % / 5.3 at 0.625."""
+    box_choice: bool = False
+    """Also fit `fit_box_scorer`'s box scorer (SVM models only): the recogniser then reads each
+    track at the one of `BOX_CANDIDATES` about its box that the scorer rates as the most like an
+    annotated hand box. Costs a second pass over the clips and seven LBP descriptions per track
+    and frame. Measured (issue 5: 40 clips, five held-out sets, 245 segments): at the threshold
+    cross-validation picks (0.5) the same detection with fewer false alarms (66.6 % / 7.7 per
+    minute against 66.5 % / 8.4); at stricter thresholds more detections at equal false alarms:
+    at 0.875 54.1 % / 1.1 (without, at 1.0: 46.9 % / 1.1), at 1.0 45.4 % / 0.54 (without, at
+    1.25: 30.4 % / 0.63)."""
     seed: int = 0
     """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
     classifier: str = "svm"
@@ -125,6 +134,11 @@ class TrainConfig:
             raise ValueError("The 'threshold_grid' field of TrainConfig must hold at least one threshold.")
         if self.classifier not in ("svm", "cnn"):
             raise ValueError(f"The 'classifier' field of TrainConfig must be 'svm' or 'cnn'. Got {self.classifier!r} instead.")
+        if not isinstance(self.box_choice, bool):
+            raise ValueError(f"The 'box_choice' field of TrainConfig must be True or False. Got {self.box_choice!r} instead.")
+        if self.box_choice and self.classifier != "svm":
+            raise ValueError("The 'box_choice' field of TrainConfig needs the 'svm' classifier (its scorer "
+                             "rates the LBP histograms of the windows).")
         if self.classifier == "cnn" and not self.cnn_threshold_grid:
             raise ValueError("The 'cnn_threshold_grid' field of TrainConfig must hold at least one threshold.")
 
@@ -540,6 +554,10 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     classifier = fit_one(make(setting, thr), X, y, "final")
     if cnn:
         classifier.progress = False  # a loaded model has no bar either
+    box_scorer = None
+    if config.box_choice:
+        box_scorer, box_info = fit_box_scorer(clips, config, descriptor, progress=progress)
+        log(f"box scorer: {box_info['samples']} windows, R2 {box_info['r2']:.3f} on them")
     info = {
         "clips": [str(c.path) for c in clips],
         "clip_windows": np.bincount(groups, minlength=len(clips)).tolist() if len(groups) else [0] * len(clips),
@@ -550,7 +568,57 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         "threshold": thr,
         "train_config": _config_dict(config),
     }
-    return GestureModel(config.recognizer, descriptor, classifier, info)
+    if box_scorer is not None:
+        info["box_scorer"] = box_info
+    return GestureModel(config.recognizer, descriptor, classifier, info, box_scorer=box_scorer)
+
+
+def fit_box_scorer(clips, config: TrainConfig, descriptor, progress: bool = False):
+    """Fit the box scorer of ``TrainConfig.box_choice``: a ridge regression from the LBP
+    histograms (``descriptor``, fitted) of a window to the IoU of its box with the annotated
+    hand box. Its examples are, on every ``frame_step``-th frame of a segment with an annotated
+    box, the windows of the tracker's boxes and of 6 boxes about the annotated one (centre moved
+    by up to 0.35 of its sides, sides scaled by up to ``exp(+-0.5)``), cut as the pipeline cuts
+    them (the hand's colour model is not taught here).
+
+    Returns ``(weights, info)``: the ``(n_features + 1,)`` float64 array of the coefficients
+    and, last, the intercept; and ``{"samples": n, "r2": R^2 on the examples}``."""
+    from sklearn.linear_model import Ridge
+    from tqdm.auto import tqdm
+
+    rng = np.random.default_rng(config.seed + 7)
+    X, target = [], []
+    finder = HandFinder(config.recognizer)
+    boxed = [c for c in clips if c.annotation is not None and c.annotation.segments and c.annotation.boxes]
+    with tqdm(total=sum(c.n_frames for c in boxed), desc="box scorer", unit="frame", disable=not progress) as bar:
+        for clip in boxed:
+            ann = clip.annotation
+            boxes = {b.frame: b.as_xywh() for b in ann.boxes}
+            finder.reset()
+            for i, t, frame in clip.frames():
+                obs = finder(frame, t)
+                bar.update(1)
+                gt = boxes.get(i)
+                if gt is None or i % config.frame_step or ann.gesture_at(i) is None:
+                    continue
+                gx, gy, gw, gh = gt
+                cands = [tb for _, tb, _ in obs.tracks]
+                for _ in range(6):
+                    dx, dy = rng.uniform(-0.35, 0.35, 2)
+                    sw, sh = np.exp(rng.uniform(-0.5, 0.5, 2))
+                    w, h = gw * sw, gh * sh
+                    cands.append((gx + gw / 2 + dx * gw - w / 2, gy + gh / 2 + dy * gh - h / 2, w, h))
+                for b in cands:
+                    win = finder.window(b)
+                    if win is not None:
+                        X.append(descriptor.describe(win))
+                        target.append(box_iou(b, gt))
+    if len(target) < 2:
+        raise ValueError("train_model: box_choice needs clips with annotated boxes on their segments' frames.")
+    X, target = np.asarray(X), np.asarray(target)
+    reg = Ridge(alpha=1.0).fit(X, target)
+    weights = np.concatenate([reg.coef_, [reg.intercept_]]).astype(np.float64)
+    return weights, {"samples": int(len(target)), "r2": float(reg.score(X, target))}
 
 
 def _config_dict(config):

@@ -79,6 +79,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--jitter", type=int, default=2, metavar="N",
                         help="extra hand windows per annotated frame at the box shifted and scaled a "
                              "little, as a tracker's box is (default 2; 0: the annotated box only)")
+    parser.add_argument("--box-choice", action="store_true",
+                        help="also learn which of 7 boxes about a track's box is most like the hand's, and "
+                             "read each track there (SVMs only; a second pass over the clips, a slower "
+                             "pipeline; on held-out renders fewer false alarms at equal detections, most "
+                             "at strict thresholds, see evaluate-gestures --threshold)")
     parser.add_argument("--classifier", choices=("svm", "cnn"), default="svm",
                         help="'svm': LBP histograms and five linear SVMs (the paper's; default); 'cnn': a "
                              "small convolutional network over the windows' pixels (on held-out renders "
@@ -141,6 +146,8 @@ def run(args) -> int:
     if args.classifier == "cnn":
         if lbp:
             raise ValueError("--hog-cell and --ternary are LBP settings; --classifier cnn reads the pixels.")
+        if args.box_choice:
+            raise ValueError("--box-choice rates the LBP histograms of the SVMs; --classifier cnn has none.")
         from handcoach.gestures.cnn import TORCH_MISSING
 
         try:
@@ -171,7 +178,7 @@ def run(args) -> int:
     config = TrainConfig(recognizer=recognizer, n_splits=folds, frame_step=args.frame_step,
                          threshold_grid=threshold_grid,
                          seed=args.seed, select=args.select, jitter=args.jitter, lbp=lbp,
-                         classifier=args.classifier, cnn=cnn)
+                         classifier=args.classifier, cnn=cnn, box_choice=args.box_choice)
     config = replace(config, **fixed)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1. Got {args.workers} instead.")

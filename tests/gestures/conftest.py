@@ -36,6 +36,17 @@ def synth_model(synth_clips):
     return train_model(list_clips(synth_clips), config, progress=False, log=lambda *a: None)
 
 
+@pytest.fixture(scope="session")
+def synth_box_model(synth_clips):
+    """`synth_model`'s settings (one C, one threshold, no cross-validation) with a box scorer
+    (`TrainConfig.box_choice`)."""
+    from handcoach.datasets import list_clips
+    from handcoach.gestures import TrainConfig, train_model
+
+    config = TrainConfig(C_grid=(0.1,), threshold_grid=(0.0,), n_splits=0, box_choice=True)
+    return train_model(list_clips(synth_clips), config, progress=False, log=lambda *a: None)
+
+
 class _NoTorch:
     """A meta-path finder under which `import torch` fails as it does where PyTorch is not installed."""
 

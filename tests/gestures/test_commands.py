@@ -254,3 +254,10 @@ def test_train_gestures_with_a_work_folder_cuts_each_clip_once_for_the_runs_that
     assert main(argv + ["-o", str(tmp_path / "m3"), "--workers", "0"]) == 2
     assert "--workers must be >= 1. Got 0 instead." in capsys.readouterr().err
     assert not (tmp_path / "m3").exists()
+
+
+def test_box_choice_with_the_cnn_is_a_one_line_error(synth_clips, tmp_path, capsys):
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--box-choice",
+                 "--classifier", "cnn"]) == 2
+    assert "--box-choice" in capsys.readouterr().err
+    assert not (tmp_path / "m").exists()

@@ -173,3 +173,19 @@ def test_a_model_with_a_descriptor_setting_reloads_identically_and_one_saved_bef
     old = load_model(path)
     assert getattr(old.descriptor, setting) == before
     assert old.descriptor.n_output_features == synth_model.classifier.coef_.shape[1]
+
+
+def test_a_box_scorer_is_saved_and_read_back_and_a_damaged_one_is_named(synth_box_model, synth_model, tmp_path):
+    path = save_model(synth_box_model, tmp_path / "model")
+    back = load_model(path)
+    np.testing.assert_array_equal(back.box_scorer, synth_box_model.box_scorer)
+    assert load_model(save_model(synth_model, tmp_path / "plain")).box_scorer is None
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["box_scorer"] = arrays["box_scorer"][:-3]
+    with zipfile.ZipFile(path, "w") as zf:
+        for k, v in arrays.items():
+            with zf.open(k + ".npy", "w") as fh:
+                np.lib.format.write_array(fh, v)
+    with pytest.raises(ValueError, match="model.*damaged gesture model.*box scorer"):
+        load_model(path)

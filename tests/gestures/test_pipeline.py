@@ -183,3 +183,34 @@ def test_the_default_background_follows_the_room_s_light_and_older_configuration
     assert RecognizerConfig().motion == {"gain": True} and HandFinder().motion.gain is True
     old = RecognizerConfig.from_dict({**RecognizerConfig().to_dict(), "motion": {}})  # as saved before
     assert HandFinder(old).motion.gain is False
+
+
+def test_a_box_scorer_reads_each_track_at_the_candidate_box_it_rates_highest(synth_clips, synth_box_model):
+    from handcoach.gestures.pipeline import candidate_boxes
+
+    rec = GestureRecognizer(synth_box_model)
+    w = synth_box_model.box_scorer[:-1]
+    clip = list_clips(synth_clips)[0]
+    checked = 0
+    for i, t, frame in clip.frames():
+        tracks = rec.finder(frame, t).tracks  # what process() reads the tracks of
+        for tid, box, win in tracks if i % 9 == 0 else ():
+            _, chosen, cwin = rec._choose_box(tid, box, win)
+            rates = [float(synth_box_model.descriptor.describe(rec.finder.window(b)) @ w) for b in candidate_boxes(box)]
+            assert chosen == pytest.approx(candidate_boxes(box)[int(np.argmax(rates))])
+            np.testing.assert_array_equal(cwin, rec.finder.window(chosen))
+            checked += 1
+    assert checked >= 5
+
+
+def test_a_flat_box_scorer_reads_every_track_at_its_own_box(synth_clips, synth_box_model):
+    import dataclasses
+
+    flat = dataclasses.replace(synth_box_model, box_scorer=np.zeros_like(synth_box_model.box_scorer))
+    plain = dataclasses.replace(synth_box_model, box_scorer=None)
+    clip = list_clips(synth_clips)[1]
+    runs = []
+    for model in (flat, plain):
+        rec = GestureRecognizer(model)
+        runs.append([(e.t, e.gesture) for i, t, frame in clip.frames() for e in rec.process(frame, t)])
+    assert runs[0] == runs[1] and runs[0]

@@ -120,3 +120,34 @@ def test_the_jitter_range_moves_the_jittered_boxes_and_is_checked(synth_clips):
     for bad in (-0.1, 1.5, True):
         with pytest.raises(ValueError, match="'jitter_shift' field"):
             TrainConfig(jitter_shift=bad)
+
+
+def test_the_box_scorer_rates_the_annotated_box_above_boxes_off_the_hand(synth_clips, synth_box_model):
+    from handcoach.gestures import HandFinder
+
+    model = synth_box_model
+    w, b = model.box_scorer[:-1], model.box_scorer[-1]
+    assert model.box_scorer.shape == (model.descriptor.n_output_features + 1,)
+    assert model.info["box_scorer"]["samples"] > 100
+    clip = list_clips(synth_clips)[0]
+    ann = clip.annotation
+    boxes = {bx.frame: bx.as_xywh() for bx in ann.boxes}
+    finder = HandFinder(model.config)
+    rated = []
+    for i, t, frame in clip.frames():
+        finder(frame, t)
+        if i in boxes and ann.gesture_at(i) is not None and i % 7 == 0:
+            x, y, bw, bh = boxes[i]
+            at = lambda box: float(model.descriptor.describe(finder.window(box)) @ w + b)  # noqa: E731
+            rated.append((at((x, y, bw, bh)), at((x + 0.6 * bw, y, bw, bh)), at((x - bw / 2, y - bh / 2, 2 * bw, 2 * bh))))
+    rated = np.array(rated)
+    assert len(rated) >= 5
+    # on most frames the hand's own box is rated above one moved off it and one twice its size
+    assert np.mean(rated[:, 0] > rated[:, 1]) >= 0.8 and np.mean(rated[:, 0] > rated[:, 2]) >= 0.8
+
+
+def test_box_choice_needs_the_svms():
+    with pytest.raises(ValueError, match="'box_choice' field.*'svm'"):
+        TrainConfig(box_choice=True, classifier="cnn")
+    with pytest.raises(ValueError, match="'box_choice' field"):
+        TrainConfig(box_choice=1)
