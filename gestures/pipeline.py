@@ -432,6 +432,9 @@ class GestureRecognizer:
         mistaking one for them would only lose the correction (`gestures_for` gives the
         vocabulary of a learner's feedback kind).
 
+    A model with a box scorer (``train-gestures --box-choice``) reads each track at the one of
+    `BOX_CANDIDATES` about its box that the scorer rates highest.
+
     Examples
     --------
     >>> rec = GestureRecognizer(load_model("model"))          # doctest: +SKIP

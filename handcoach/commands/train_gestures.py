@@ -28,6 +28,7 @@ example:
   handcoach train-gestures train -o model_fast --jitter 0    # no jittered windows: less training time
   handcoach train-gestures train -o model_fixed --no-light-gain  # the background not scaled to the room's light
   handcoach train-gestures train -o model_steady --steady   # fewer false alarms, slower teaching by camera
+  handcoach train-gestures train -o model_box --box-choice  # each track read at the box most like a hand's
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6  # one fit, no CV
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6 --work w --workers 2
