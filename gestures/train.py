@@ -97,12 +97,15 @@ class TrainConfig:
     box_choice: bool = False
     """Also fit `fit_box_scorer`'s box scorer (SVM models only): the recogniser then reads each
     track at the one of `BOX_CANDIDATES` about its box that the scorer rates as the most like an
-    annotated hand box. Costs a second pass over the clips and seven LBP descriptions per track
-    and frame. Measured (issue 5: 40 clips, five held-out sets, 245 segments): at the threshold
-    cross-validation picks (0.5) the same detection with fewer false alarms (66.6 % / 7.7 per
-    minute against 66.5 % / 8.4); at stricter thresholds more detections at equal false alarms:
-    at 0.875 54.1 % / 1.1 (without, at 1.0: 46.9 % / 1.1), at 1.0 45.4 % / 0.54 (without, at
-    1.25: 30.4 % / 0.63)."""
+    annotated hand box. Costs a second pass over the clips and up to seven LBP descriptions per
+    track and frame; the cross-validation does not see it (it replays the tracker's windows).
+    Measured (issue 5: `train-gestures` on 40 clips, five held-out sets, 245 segments; detection
+    / false alarms per minute): at the threshold cross-validation picks, 0.5, no gain (65.3 % /
+    9.7 against 66.5 % / 8.4 without); at stricter ones fewer false alarms, about as many detected —
+    0.875: 54.7 % / 1.5 (without 54.5 % / 2.4), 1.0: 44.8 % / 0.81 (without 46.9 % / 1.1), 1.25:
+    28.5 % / 0.18 (without 30.4 % / 0.63). An earlier run of the same scorer from a script (other
+    random boxes) gave 66.6 % / 7.7 at 0.5 and 45.4 % / 0.54 at 1.0. For a study that runs strict
+    (`evaluate-gestures --threshold`); not the default."""
     seed: int = 0
     """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
     classifier: str = "svm"

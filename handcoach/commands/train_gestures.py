@@ -83,8 +83,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--box-choice", action="store_true",
                         help="also learn which of 7 boxes about a track's box is most like the hand's, and "
                              "read each track there (SVMs only; a second pass over the clips, a slower "
-                             "pipeline; on held-out renders fewer false alarms at equal detections, most "
-                             "at strict thresholds, see evaluate-gestures --threshold)")
+                             "pipeline; on held-out renders fewer false alarms for about as many detections "
+                             "at strict thresholds, no gain at the default one; see evaluate-gestures "
+                             "--threshold)")
     parser.add_argument("--classifier", choices=("svm", "cnn"), default="svm",
                         help="'svm': LBP histograms and five linear SVMs (the paper's; default); 'cnn': a "
                              "small convolutional network over the windows' pixels (on held-out renders "
