@@ -27,7 +27,8 @@ the classifier reads the window at each frame's annotated box and a decoder of t
 settings decodes those labels alone. Against the pipeline on the same clips it splits what is
 missed between the boxes (ROI and tracking) and the classifier: on the held-out renders of
 issue 5 (five sets, the 40 clips with boxes, 245 segments) the 40-clip SVMs detected 66.5 % with
-9.0 false alarms per minute with their own boxes, 77.8 % with 5.5 at the annotated ones.
+9.0 false alarms per minute with their own boxes, 77.8 % with 5.5 at the annotated ones; the
+200-clip CNN 73.5 % with 3.3, and 91.1 % with 3.0.
 """
 from __future__ import annotations
 

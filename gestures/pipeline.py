@@ -22,8 +22,8 @@ from handcoach.gestures.decoder import GestureEvent, HoldDecoder, TrackHolds
 from handcoach.gestures.roi import ColourEdgeROI, MotionROI, SkinBox, box_iou
 from handcoach.gestures.tracking import HandTracker
 
-__all__ = ["RecognizerConfig", "STEADY_DECODER", "BOX_CANDIDATES", "candidate_boxes", "HandFinder", "HandObservation", "GestureRecognizer", "FrameResult",
-           "iter_capture"]
+__all__ = ["RecognizerConfig", "STEADY_DECODER", "BOX_CANDIDATES", "candidate_boxes", "HandFinder", "HandObservation",
+           "GestureRecognizer", "FrameResult", "iter_capture"]
 
 
 @dataclass(frozen=True)
