@@ -61,29 +61,31 @@ def test_a_missing_model_is_file_not_found(tmp_path):
         load_model(tmp_path / "nope")
 
 
-def test_damaged_weights_are_reported(synth_model, tmp_path):
-    path = save_model(synth_model, tmp_path / "model")
+def _rewrite_arrays(path, edit):
+    """The model file at ``path`` written again with ``edit(arrays)`` applied to its arrays."""
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files}
-    arrays["coef"] = arrays["coef"][:, :5]
+    edit(arrays)
     with zipfile.ZipFile(path, "w") as zf:
         for k, v in arrays.items():
             with zf.open(k + ".npy", "w") as fh:
                 np.lib.format.write_array(fh, v)
+
+
+def test_damaged_weights_are_reported(synth_model, tmp_path):
+    path = save_model(synth_model, tmp_path / "model")
+    _rewrite_arrays(path, lambda a: a.update(coef=a["coef"][:, :5]))
     with pytest.raises(ValueError, match="damaged gesture model"):
         load_model(path)
 
 
 def _rewrite_header(path, edit):
-    with np.load(path) as z:
-        arrays = {k: z[k] for k in z.files}
-    header = json.loads(arrays["header"].tobytes().decode("utf-8"))
-    edit(header)
-    arrays["header"] = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
-    with zipfile.ZipFile(path, "w") as zf:
-        for k, v in arrays.items():
-            with zf.open(k + ".npy", "w") as fh:
-                np.lib.format.write_array(fh, v)
+    def header(arrays):
+        h = json.loads(arrays["header"].tobytes().decode("utf-8"))
+        edit(h)
+        arrays["header"] = np.frombuffer(json.dumps(h).encode("utf-8"), dtype=np.uint8)
+
+    _rewrite_arrays(path, header)
 
 
 def test_a_model_from_a_newer_handcoach_is_named_as_such_not_as_damaged(synth_model, tmp_path):
@@ -180,12 +182,6 @@ def test_a_box_scorer_is_saved_and_read_back_and_a_damaged_one_is_named(synth_bo
     back = load_model(path)
     np.testing.assert_array_equal(back.box_scorer, synth_box_model.box_scorer)
     assert load_model(save_model(synth_model, tmp_path / "plain")).box_scorer is None
-    with np.load(path) as z:
-        arrays = {k: z[k] for k in z.files}
-    arrays["box_scorer"] = arrays["box_scorer"][:-3]
-    with zipfile.ZipFile(path, "w") as zf:
-        for k, v in arrays.items():
-            with zf.open(k + ".npy", "w") as fh:
-                np.lib.format.write_array(fh, v)
+    _rewrite_arrays(path, lambda a: a.update(box_scorer=a["box_scorer"][:-3]))
     with pytest.raises(ValueError, match="model.*damaged gesture model.*box scorer"):
         load_model(path)
