@@ -41,11 +41,11 @@ from pathlib import Path
 
 import numpy as np
 
-from handcoach.gestures.pipeline import GestureRecognizer
+from handcoach.gestures.pipeline import GestureRecognizer, make_decoder
 from handcoach.gestures.roi import box_iou
 
-__all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "CNN_OPERATING_THRESHOLDS", "match_segments", "evaluate", "annotated_boxes",
-           "summarise", "by_groups", "operating_points"]
+__all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "CNN_OPERATING_THRESHOLDS", "match_segments", "evaluate",
+           "annotated_boxes", "summarise", "by_groups", "operating_points"]
 
 PRE_MARGIN_S = 0.2
 POST_MARGIN_S = 0.3
@@ -122,8 +122,6 @@ def _clip_run(recognizer, clip):
     hold decoder of the model's settings decodes those labels on their own ("none" where the
     frame has no box): ``boxed_events`` and ``boxed_pred`` — what the recogniser would do were
     its boxes the annotated ones (`evaluate`'s ``annotated_boxes``)."""
-    from handcoach.gestures.pipeline import make_decoder
-
     ann = clip.annotation
     boxes = {b.frame: b.as_xywh() for b in (ann.boxes if ann is not None else ())}
     recognizer.reset()
@@ -155,9 +153,7 @@ def _clip_run(recognizer, clip):
                     named = recognizer._gestures[int(np.argmax(s))]
                     boxed_pred.append(label)
                     boxed_frames.append(i)
-                seen = named if steady else label
-                ev = boxed.update(t, [(0, seen, score)]) if recognizer.model.config.per_track_holds \
-                    else boxed.update(t, seen, score)
+                ev = _decode(boxed, recognizer.model.config, t, [(0, named if steady else label, score)], none)
                 if ev is not None:
                     boxed_events.append((i, ev))
     except ValueError as exc:
@@ -202,8 +198,6 @@ def operating_points(model, clips, runs, thresholds=None) -> list:
     on the track scores ``runs`` recorded (see the module's docstring). One dict per threshold
     (ascending; the model's own included and marked ``"model": True``); ``thresholds`` None:
     `OPERATING_THRESHOLDS`, or `CNN_OPERATING_THRESHOLDS` for a CNN model."""
-    from handcoach.gestures.pipeline import make_decoder
-
     if thresholds is None:
         thresholds = CNN_OPERATING_THRESHOLDS if hasattr(model.classifier, "weights_") else OPERATING_THRESHOLDS
 
@@ -220,11 +214,7 @@ def operating_points(model, clips, runs, thresholds=None) -> list:
             for i, (t, tracks) in enumerate(zip(run["times"], run["tracks"])):
                 # a steady decoder thresholds the runs itself; the other takes decided labels
                 seen = tracks if steady else [(tid, g if s >= thr else none, s) for tid, g, s in tracks]
-                if config.per_track_holds:
-                    ev = decoder.update(t, seen)
-                else:  # the best-scoring track's label, as the recogniser decodes it
-                    _, label, score = max(seen, key=lambda o: o[2]) if seen else (None, none, 0.0)
-                    ev = decoder.update(t, label, score)
+                ev = _decode(decoder, config, t, seen, none)
                 if ev is not None:
                     events.append((i, ev))
             replayed.append({"events": events})
@@ -232,6 +222,15 @@ def operating_points(model, clips, runs, thresholds=None) -> list:
         out.append({"threshold": thr, "model": thr == own,
                     **{k: r[k] for k in ("mean_detection_rate", "false_alarms_per_minute", "latency_median_s")}})
     return out
+
+
+def _decode(decoder, config, t, seen, none):
+    """Feed one frame's ``(track_id, label, score)`` list to a `make_decoder` decoder: all of it
+    to per-track holds, else the best-scoring track's label, as the recogniser decodes it."""
+    if config.per_track_holds:
+        return decoder.update(t, seen)
+    _, label, score = max(seen, key=lambda o: o[2]) if seen else (None, none, 0.0)
+    return decoder.update(t, label, score)
 
 
 def _meta_groups(clips):
