@@ -170,25 +170,75 @@ def train(est, inputs: np.ndarray, y: np.ndarray, n_classes: int, torch, checkpo
               disable=not est.progress) as bar:
         if losses:
             bar.set_postfix(loss=f"{losses[-1]:.3f}", resumed=start)
-        for epoch in range(start, int(est.epochs)):
-            order = torch.randperm(len(X), generator=gen)
-            total = 0.0
-            for i in range(0, len(X), bs):
-                b = order[i:i + bs]
-                xb = _augment(torch, X[b], gen) if est.augment else X[b]
-                loss = loss_fn(net(xb), Y[b])
-                opt.zero_grad()
-                loss.backward()
-                opt.step()
-                sched.step()
-                total += loss.item() * len(b)
-            losses.append(total / len(X))
+
+        def augment(xb, yb):
+            return (_augment(torch, xb, gen) if est.augment else xb), yb
+
+        def saved(epoch):
             if checkpoint is not None:
                 save_checkpoint(checkpoint, epoch + 1, losses, fingerprint, net, opt, sched, gen, torch)
-            bar.update(1)
-            bar.set_postfix(loss=f"{losses[-1]:.3f}")
+
+        _epochs(torch, net, X, Y, loss_fn, augment, opt, sched, gen, bs, range(start, int(est.epochs)), losses, bar, saved)
     net.eval()
     return export(net, est.window_shape_)
+
+
+def _epochs(torch, net, X, Y, loss_fn, augment, opt, sched, gen, bs, epochs, losses, bar, after_epoch=None):
+    """The training loop: each epoch one pass over ``X`` in random batches of ``bs``
+    (``augment(xb, yb)`` -> the batch the net sees); its mean loss appended to ``losses``."""
+    for epoch in epochs:
+        order = torch.randperm(len(X), generator=gen)
+        total = 0.0
+        for i in range(0, len(X), bs):
+            b = order[i:i + bs]
+            xb, yb = augment(X[b], Y[b])
+            loss = loss_fn(net(xb), yb)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            sched.step()
+            total += loss.item() * len(b)
+        losses.append(total / len(X))
+        if after_epoch is not None:
+            after_epoch(epoch)
+        bar.update(1)
+        bar.set_postfix(loss=f"{losses[-1]:.3f}")
+
+
+def train_regression(inputs, targets, channels, hidden, epochs, seed, progress, torch, batch_size=128,
+                     learning_rate=3e-3, weight_decay=1e-4):
+    """Fit `_network` with ``targets.shape[1]`` outputs to ``targets`` (n, k) float32 on
+    ``inputs`` (n, 2, h, w) by a smooth L1 loss (`localiser`'s box offsets); the only
+    augmentation is a left-right mirror, which negates the first target (the x offset).
+    Returns ``(weights in cnn.forward's layout, the epochs' mean losses)``."""
+    from tqdm.auto import tqdm
+
+    torch.manual_seed(int(seed))
+    gen = torch.Generator().manual_seed(int(seed))
+    h, w = inputs.shape[2:]
+    net = _network(torch, tuple(channels), int(hidden), (h, w), targets.shape[1])
+    X = torch.from_numpy(np.ascontiguousarray(inputs, dtype=np.float32))
+    Y = torch.from_numpy(np.ascontiguousarray(targets, dtype=np.float32))
+    opt = torch.optim.Adam(net.parameters(), lr=learning_rate / 3, weight_decay=weight_decay)
+    steps = int(epochs) * -(-len(X) // batch_size)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=learning_rate, total_steps=steps)
+
+    def loss_fn(out, yb):
+        return torch.nn.functional.smooth_l1_loss(out, yb, beta=0.1)
+
+    def mirror(xb, yb):
+        flip = torch.rand(len(xb), generator=gen) < 0.5
+        xb, yb = xb.clone(), yb.clone()
+        xb[flip] = xb[flip].flip(-1)
+        yb[flip, 0] = -yb[flip, 0]
+        return xb, yb
+
+    losses = []
+    net.train()
+    with tqdm(total=int(epochs), desc="localiser epochs", unit="epoch", disable=not progress) as bar:
+        _epochs(torch, net, X, Y, loss_fn, mirror, opt, sched, gen, batch_size, range(int(epochs)), losses, bar)
+    net.eval()
+    return export(net, (h, w)), losses
 
 
 def export(net, window_shape) -> dict:

@@ -9,6 +9,9 @@ The file at exactly the path given (no suffix added) holds:
 - ``classes``, ``gestures``: labels as fixed-width unicode arrays;
 - ``box_scorer`` (optional, SVM models trained with ``--box-choice``): the float64 weights and,
   last, the intercept of the box scorer (`handcoach.gestures.train.fit_box_scorer`);
+- ``localiser.<layer>.w`` / ``localiser.<layer>.b`` (optional, models trained with
+  ``--localiser``): the float32 weights of the box localiser (`localiser.BoxLocaliser`), its
+  settings in the header's ``"localiser"``;
 - or, for a CNN model (header ``"classifier": {"kind": "cnn", ...}``, descriptor ``"kind":
   "pixels"``), ``cnn.<layer>.w`` / ``cnn.<layer>.b`` float32 arrays (`cnn.weight_shapes`) in
   place of ``coef`` and ``intercept``.
@@ -62,6 +65,9 @@ class GestureModel:
     box_scorer: np.ndarray | None = None
     """``(n_features + 1,)``: weights and intercept of the box scorer (`TrainConfig.box_choice`),
     or None: each track is read at its own box."""
+    localiser: "BoxLocaliser | None" = None
+    """`handcoach.gestures.localiser.BoxLocaliser` (``train-gestures --localiser``): each track is
+    read at the box it moves the track's to; None: at the track's own."""
 
 
 def save_model(model: GestureModel, path) -> Path:
@@ -88,6 +94,9 @@ def save_model(model: GestureModel, path) -> Path:
                    "intercept": np.asarray(c.intercept_, dtype=np.float64)}
         if model.box_scorer is not None:
             weights["box_scorer"] = np.asarray(model.box_scorer, dtype=np.float64)
+    loc = model.localiser
+    if loc is not None:
+        weights.update({f"localiser.{k}": np.asarray(v, dtype=np.float32) for k, v in loc.weights.items()})
     header = {
         "format": MODEL_FORMAT,
         "version": MODEL_VERSION,
@@ -97,6 +106,9 @@ def save_model(model: GestureModel, path) -> Path:
         "classifier": classifier,
         "info": model.info,
     }
+    if loc is not None:
+        header["localiser"] = {"channels": [int(c) for c in loc.channels], "hidden": int(loc.hidden),
+                               "window_side": int(loc.window_side), "grow": float(loc.grow), "info": loc.info}
     arrays = {
         "header": np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8),
         **weights,
@@ -164,7 +176,38 @@ def load_model(path) -> GestureModel:
             f"Retrain it with `handcoach train-gestures`."
         )
     if isinstance(header.get("classifier"), dict) and header["classifier"].get("kind") == "cnn":
-        return _load_cnn(path, header, arrays)
+        model = _load_cnn(path, header, arrays)
+    else:
+        model = _load_svms(path, header, arrays)
+    model.localiser = _load_localiser(path, header, arrays)
+    return model
+
+
+def _load_localiser(path, header, arrays):
+    """The `BoxLocaliser` of a model file, or None when it has none."""
+    from handcoach.gestures.localiser import BoxLocaliser
+
+    if "localiser" not in header:
+        return None
+    try:
+        lp = dict(header["localiser"])
+        loc = BoxLocaliser(weights={}, channels=tuple(int(c) for c in lp["channels"]), hidden=int(lp["hidden"]),
+                           window_side=int(lp["window_side"]), grow=float(lp["grow"]), info=dict(lp.get("info", {})))
+        if len(loc.channels) != 3 or min(loc.channels + (loc.hidden, loc.window_side)) < 1 or not loc.grow > 0:
+            raise ValueError(f"settings {lp!r} out of range")
+        for name, shape in loc.shapes().items():
+            a = arrays.get(f"localiser.{name}")
+            if a is None or a.shape != shape or a.dtype != np.float32 or not np.all(np.isfinite(a)):
+                got = "missing" if a is None else f"{a.dtype} {a.shape}"
+                raise ValueError(f"weights 'localiser.{name}' must be finite float32 of shape {shape}; got {got}")
+            loc.weights[name] = a
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: damaged gesture model (its box localiser; {type(exc).__name__}: {exc}).") from None
+    return loc
+
+
+def _load_svms(path, header, arrays) -> GestureModel:
+    """The `GestureSVMs` model of `load_model` (its header and arrays already read)."""
     try:
         config = RecognizerConfig.from_dict(header["config"], where=str(path))
         dp = dict(header["descriptor"])

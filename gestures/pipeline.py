@@ -470,6 +470,7 @@ class GestureRecognizer:
                 )
             self.vocabulary = tuple(g for g in self._gestures if g in vocabulary)
             self._mask = np.array([0.0 if g in vocabulary else -np.inf for g in self._gestures])
+        self._localiser = getattr(model, "localiser", None)
         scorer = getattr(model, "box_scorer", None)
         self._box_w = None if scorer is None else np.asarray(scorer[:-1], float)  # the intercept ranks nothing
         self._threshold = float(model.classifier.threshold)
@@ -523,6 +524,8 @@ class GestureRecognizer:
         """Process one frame at time ``t`` (seconds); returns the holds that started on it."""
         start = time.perf_counter()
         obs = self.finder(frame, t)
+        if self._localiser is not None:
+            obs.tracks = self._localiser.refine(self.finder, obs.tracks)
         if self._box_w is not None:
             obs.tracks = [self._choose_box(*track) for track in obs.tracks]
         best = None  # (score, label, box, named) of the most gesture-like track

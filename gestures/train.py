@@ -106,6 +106,11 @@ class TrainConfig:
     28.5 % / 0.18 (without 30.4 % / 0.63). An earlier run of the same scorer from a script (other
     random boxes) gave 66.6 % / 7.7 at 0.5 and 45.4 % / 0.54 at 1.0. For a study that runs strict
     (`evaluate-gestures --threshold`); not the default."""
+    localiser: bool = False
+    """Fit a `BoxLocaliser` first (`fit_localiser`; needs PyTorch) and cut every track's window
+    at the box it moves the track's to, as the recogniser then reads it."""
+    localiser_epochs: int = 8
+    """The localiser's training epochs."""
     seed: int = 0
     """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
     classifier: str = "svm"
@@ -119,9 +124,9 @@ class TrainConfig:
     gesture nine times as likely as no gesture)."""
 
     def __post_init__(self):
-        for name in ("n_splits", "frame_step", "random_none_per_clip", "jitter"):
+        for name in ("n_splits", "frame_step", "random_none_per_clip", "jitter", "localiser_epochs"):
             v = getattr(self, name)
-            low = 2 if name == "n_splits" else (1 if name == "frame_step" else 0)
+            low = 2 if name == "n_splits" else (1 if name in ("frame_step", "localiser_epochs") else 0)
             if isinstance(v, bool) or not isinstance(v, int) or (v < low and not (name == "n_splits" and v == 0)):
                 also = " (or 0: no cross-validation)" if name == "n_splits" else ""
                 raise ValueError(f"The '{name}' field of TrainConfig must be an int >= {low}{also}. Got {v!r} instead.")
@@ -137,6 +142,8 @@ class TrainConfig:
             raise ValueError("The 'threshold_grid' field of TrainConfig must hold at least one threshold.")
         if self.classifier not in ("svm", "cnn"):
             raise ValueError(f"The 'classifier' field of TrainConfig must be 'svm' or 'cnn'. Got {self.classifier!r} instead.")
+        if not isinstance(self.localiser, bool):
+            raise ValueError(f"The 'localiser' field of TrainConfig must be True or False. Got {self.localiser!r} instead.")
         if not isinstance(self.box_choice, bool):
             raise ValueError(f"The 'box_choice' field of TrainConfig must be True or False. Got {self.box_choice!r} instead.")
         if self.box_choice and self.classifier != "svm":
@@ -164,7 +171,7 @@ def collect_windows(clips, config: TrainConfig | None = None, progress=None):
     return c["windows"][fit], c["labels"][fit], c["groups"][fit]
 
 
-def _collect(clips, config, progress=None, cache=None, workers=1):
+def _collect(clips, config, progress=None, cache=None, workers=1, localiser=None):
     """`collect_windows` plus, for replaying the recogniser in cross-validation, every
     track's window on every sampled frame: ``labels`` "" marks a window that is not a training
     example (a track near a segment's edge, or only partly on the hand); ``frames`` is the
@@ -173,9 +180,10 @@ def _collect(clips, config, progress=None, cache=None, workers=1):
     Each clip is cut on its own (its random boxes seeded by ``config.seed``, the clip's file
     name and annotation, so a clip gives the same windows whatever clips it is trained with): ``cache`` (a
     `WindowCache`) keeps and reuses each clip's windows, ``workers`` cut that many clips at
-    once (the same windows as one)."""
+    once (the same windows as one). With a ``localiser`` (`BoxLocaliser`) every track's
+    window is cut at the box it moves the track's to, as the recogniser cuts it."""
     parts = [None] * len(clips)
-    paths = [cache.path(clip, config) for clip in clips] if cache is not None else None
+    paths = [cache.path(clip, config, localiser) for clip in clips] if cache is not None else None
     todo = []
     for ci, clip in enumerate(clips):
         parts[ci] = cache.get(clip, config, paths[ci]) if cache is not None else None
@@ -196,14 +204,14 @@ def _collect(clips, config, progress=None, cache=None, workers=1):
         from joblib import Parallel, delayed
 
         jobs = Parallel(n_jobs=min(workers, len(todo)), return_as="generator")(
-            delayed(_collect_clip)(clips[ci], config) for ci in todo)
+            delayed(_collect_clip)(clips[ci], config, None, localiser) for ci in todo)
         for ci, part in zip(todo, jobs):
             done(ci, part)
             if progress is not None:
                 progress.update(clips[ci].n_frames)
     else:
         for ci in todo:
-            done(ci, _collect_clip(clips[ci], config, progress))
+            done(ci, _collect_clip(clips[ci], config, progress, localiser))
     out = {k: [] for k in ("windows", "labels", "groups", "frames", "tracks")}
     for ci, part in enumerate(parts):
         if len(part["labels"]):
@@ -226,7 +234,7 @@ def _clip_seed(clip, seed):
     return [int(seed), zlib.crc32(text)]
 
 
-def _collect_clip(clip, config, progress=None):
+def _collect_clip(clip, config, progress=None, localiser=None):
     """The windows of one clip (`_collect`'s arrays but ``groups``)."""
     rng = np.random.default_rng(_clip_seed(clip, config.seed))
     wins, labels, frames, tracks = [], [], [], []
@@ -251,6 +259,8 @@ def _collect_clip(clip, config, progress=None):
 
     for i, t, frame in clip.frames():
         obs = finder(frame, t)
+        if localiser is not None:
+            obs.tracks = localiser.refine(finder, obs.tracks)
         if progress is not None:
             progress.update(1)
         gesture = ann.gesture_at(i) if ann is not None else None
@@ -321,8 +331,8 @@ class WindowCache:
             self._code = h.hexdigest()
         return self._code
 
-    def key(self, clip, config) -> str:
-        """The digest that names ``clip``'s entry under ``config``."""
+    def key(self, clip, config, localiser=None) -> str:
+        """The digest that names ``clip``'s entry under ``config`` (and a `BoxLocaliser`'s weights)."""
         from handcoach.datasets.clips import _annotation_path
 
         h = hashlib.blake2b(digest_size=16)
@@ -336,12 +346,16 @@ class WindowCache:
         cut = {k: v for k, v in asdict(config).items() if k in _CUT_FIELDS}
         h.update(json.dumps(cut, sort_keys=True, default=str).encode())  # with path and annotation: its seed
         h.update(self._code_digest().encode())
+        if localiser is not None:
+            h.update(json.dumps([localiser.grow, localiser.window_side]).encode())
+            for name in sorted(localiser.weights):
+                h.update(name.encode() + np.ascontiguousarray(localiser.weights[name]).tobytes())
         return h.hexdigest()
 
-    def path(self, clip, config) -> Path:
-        """Where ``clip``'s entry under ``config`` is (or goes)."""
+    def path(self, clip, config, localiser=None) -> Path:
+        """Where ``clip``'s entry under ``config`` (and ``localiser``) is (or goes)."""
         stem = Path(clip.path).stem or Path(clip.path).name
-        return self.folder / f"{stem}-{self.key(clip, config)[:20]}.npz"
+        return self.folder / f"{stem}-{self.key(clip, config, localiser)[:20]}.npz"
 
     def get(self, clip, config, path=None):
         """The clip's arrays, or None if they were not cut under ``config`` (``path``: its
@@ -414,7 +428,7 @@ def replay_events(clips, decisions, gestures, threshold, collected, config):
 
 
 def train_model(clips, config: TrainConfig | None = None, progress: bool = True, log=print, work=None,
-                workers: int = 1) -> GestureModel:
+                workers: int = 1, localiser=None) -> GestureModel:
     """Train the five SVMs on ``clips`` (list of `handcoach.datasets.Clip`).
 
     Parameters
@@ -433,6 +447,9 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         way goes on from its last epoch). None: nothing kept.
     workers : int
         Clips cut at once (processes; the same windows as one).
+    localiser : BoxLocaliser or None
+        A trained localiser to cut the tracks' windows with and keep in the model (in place of
+        fitting one when ``config.localiser`` is set).
 
     Raises
     ------
@@ -451,9 +468,13 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         raise ValueError(f"train_model's workers must be an int >= 1. Got {workers!r} instead.")
     work = Path(work) if work is not None else None
     cache = WindowCache(work / "windows", log=log) if work is not None else None
+    if localiser is None and config.localiser:
+        from handcoach.gestures.localiser import fit_localiser
+
+        localiser = fit_localiser(clips, config, progress=progress, epochs=config.localiser_epochs, log=log)
     total = sum(c.n_frames for c in clips)
     with tqdm(total=total, desc="windows", unit="frame", disable=not progress) as bar:
-        collected = _collect(clips, config, progress=bar, cache=cache, workers=workers)
+        collected = _collect(clips, config, progress=bar, cache=cache, workers=workers, localiser=localiser)
     labels, groups_all = collected["labels"], collected["groups"]
     fit = labels != ""
     y, groups = labels[fit], groups_all[fit]
@@ -573,7 +594,9 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     }
     if box_scorer is not None:
         info["box_scorer"] = box_info
-    return GestureModel(config.recognizer, descriptor, classifier, info, box_scorer=box_scorer)
+    if localiser is not None:
+        info["localiser"] = localiser.info
+    return GestureModel(config.recognizer, descriptor, classifier, info, box_scorer=box_scorer, localiser=localiser)
 
 
 def fit_box_scorer(clips, config: TrainConfig, descriptor, progress: bool = False):

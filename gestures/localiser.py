@@ -1,0 +1,178 @@
+"""A learnt box localiser: a small CNN that moves each tracked box onto the hand before its
+window is read (``train-gestures --localiser``).
+
+The tracker follows the moving blob, and its box is seldom the hand's: on held-out renders the
+IoU of the tracked box with the annotated hand box has quartiles 0.40 / 0.56 / 0.75, and both
+classifiers read far more gestures at the annotated boxes than at their own (issue 5,
+`evaluate-gestures`' line "at the annotated boxes"). The localiser looks at a context window
+about the tracked box — the box grown by `BoxLocaliser.grow` about its centre, cut as every
+window is (`HandFinder.window`, all the square's moving pixels) — and regresses where the hand
+box is relative to it (`box_targets`): its centre's offset and the log of its width and height,
+in units of the tracked box's longer side. The recogniser then reads the track at the moved box
+(`BoxLocaliser.refine`); the Kalman filter still follows its own box.
+
+The network is `cnn`'s (three convolutions with max pooling, two dense layers; four outputs in
+place of the classes), trained with PyTorch on the tracker's boxes near the hand and boxes
+about the annotated one, and kept as plain float32 arrays run by `cnn.forward`: a model with a
+localiser stays data, and runs without PyTorch.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from handcoach.gestures.cnn import forward, weight_shapes, window_inputs
+
+__all__ = ["BoxLocaliser", "box_targets", "apply_targets", "context_box", "fit_localiser"]
+
+N_TARGETS = 4
+
+
+def context_box(box, grow: float):
+    """``box`` ``(x, y, w, h)`` grown by ``grow`` about its centre."""
+    x, y, w, h = box
+    return (x + w / 2 - grow * w / 2, y + h / 2 - grow * h / 2, grow * w, grow * h)
+
+
+def box_targets(boxes, hands) -> np.ndarray:
+    """``(n, 4)`` float32: where each hand box is relative to its box — centre offset (x, y)
+    and log width, log height, all in units of the box's longer side."""
+    x, y, w, h = np.asarray(boxes, dtype=np.float64).reshape(-1, 4).T
+    hx, hy, hw, hh = np.asarray(hands, dtype=np.float64).reshape(-1, 4).T
+    s = np.maximum(w, h)
+    return np.stack([(hx + hw / 2 - x - w / 2) / s, (hy + hh / 2 - y - h / 2) / s,
+                     np.log(hw / s), np.log(hh / s)], axis=1).astype(np.float32)
+
+
+def apply_targets(boxes, targets) -> np.ndarray:
+    """The boxes ``(n, 4)`` that `box_targets` ``targets`` describe relative to ``boxes``."""
+    x, y, w, h = np.asarray(boxes, dtype=np.float64).reshape(-1, 4).T
+    p = np.asarray(targets, dtype=np.float64).reshape(-1, N_TARGETS)
+    s = np.maximum(w, h)
+    cx, cy = x + w / 2 + p[:, 0] * s, y + h / 2 + p[:, 1] * s
+    # a side at most 4 times the box's: a wild output cannot blow the window up
+    bw, bh = s * np.exp(np.minimum(p[:, 2], np.log(4))), s * np.exp(np.minimum(p[:, 3], np.log(4)))
+    return np.stack([cx - bw / 2, cy - bh / 2, bw, bh], axis=1)
+
+
+@dataclass
+class BoxLocaliser:
+    """A trained localiser: the network's weights (`cnn.forward`'s layout, 4 outputs) and the
+    settings it was trained with."""
+
+    weights: dict
+    channels: tuple = (16, 32, 64)
+    hidden: int = 128
+    window_side: int = 48
+    grow: float = 1.4
+    """The context window's box: the tracked box grown by this about its centre."""
+    info: dict = field(default_factory=dict)
+    """What training measured (examples, epochs, losses); JSON-ready."""
+
+    def shapes(self) -> dict:
+        """The shape every array of `weights` must have."""
+        n = self.window_side
+        return weight_shapes(tuple(self.channels), int(self.hidden), (n, n), N_TARGETS)
+
+    def predict(self, windows) -> np.ndarray:
+        """`box_targets` ``(n, 4)`` of context windows ``(n, side, side)`` (uint8, 0 = background)."""
+        n = self.window_side
+        x = np.asarray(windows).reshape(len(windows), -1)
+        return forward(self.weights, window_inputs(x, (n, n)))
+
+    def refine(self, finder, tracks) -> list:
+        """``[(track_id, box, window)]`` of a `HandFinder`'s last frame with every box moved to
+        where the localiser puts the hand, and its window cut there (the track's own where a
+        window cannot be cut)."""
+        if not tracks:
+            return tracks
+        ctx = [finder.window(context_box(box, self.grow), restrict=False) for _, box, _ in tracks]
+        ok = [k for k, w in enumerate(ctx) if w is not None]
+        if not ok:
+            return tracks
+        moved = apply_targets([tracks[k][1] for k in ok], self.predict([ctx[k] for k in ok]))
+        out = list(tracks)
+        for k, b in zip(ok, moved):
+            box = tuple(float(v) for v in b)
+            win = finder.window(box)
+            if win is not None:
+                out[k] = (tracks[k][0], box, win)
+        return out
+
+
+def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=print) -> BoxLocaliser:
+    """Train a `BoxLocaliser` on the clips with annotated boxes (``config``: a `TrainConfig`).
+
+    Its examples are, on every ``frame_step``-th frame of a segment with an annotated box, the
+    context windows of the tracker's boxes that overlap the hand box by IoU > 0.15 and of 4
+    boxes about the hand box (centre moved by up to 0.35 of its sides, sides scaled by up to
+    ``exp(+-0.5)``: about the spread of the tracker's boxes), each with `box_targets`. The
+    hand's colour model is taught as `train_model`'s cut teaches it. Needs PyTorch.
+
+    Raises
+    ------
+    ValueError
+        If no clip has annotated boxes on its segments' frames.
+    """
+    from tqdm.auto import tqdm
+
+    from handcoach.gestures.cnn import TORCH_MISSING
+    from handcoach.gestures.pipeline import HandFinder
+    from handcoach.gestures.roi import box_iou
+
+    try:
+        import torch
+    except ImportError:
+        raise ImportError(TORCH_MISSING.replace("--classifier cnn", "--localiser")) from None
+    from handcoach.gestures import _cnn_torch
+
+    grow = BoxLocaliser.grow
+    side = config.recognizer.window_side
+    rng = np.random.default_rng(config.seed + 11)
+    wins, boxes, hands = [], [], []
+    finder = HandFinder(config.recognizer)
+    boxed = [c for c in clips if c.annotation is not None and c.annotation.segments and c.annotation.boxes]
+    with tqdm(total=sum(c.n_frames for c in boxed), desc="localiser windows", unit="frame",
+              disable=not progress) as bar:
+        for clip in boxed:
+            ann = clip.annotation
+            gts = {b.frame: b.as_xywh() for b in ann.boxes}
+            finder.reset()
+            for i, t, frame in clip.frames():
+                obs = finder(frame, t)
+                bar.update(1)
+                gt = gts.get(i) if ann.gesture_at(i) is not None else None
+                if gt is None:
+                    continue
+                near = [tb for _, tb, _ in obs.tracks if box_iou(tb, gt) > 0.15]
+                for tb in near:
+                    if box_iou(tb, gt) >= config.min_overlap:
+                        finder.learn_skin(tb)
+                if i % config.frame_step:
+                    continue
+                gx, gy, gw, gh = gt
+                for _ in range(4):
+                    dx, dy = rng.uniform(-0.35, 0.35, 2)
+                    sw, sh = np.exp(rng.uniform(-0.5, 0.5, 2))
+                    w, h = gw * sw, gh * sh
+                    near.append((gx + gw / 2 + dx * gw - w / 2, gy + gh / 2 + dy * gh - h / 2, w, h))
+                for b in near:
+                    win = finder.window(context_box(b, grow), restrict=False)
+                    if win is not None:
+                        wins.append(win.copy())
+                        boxes.append(b)
+                        hands.append(gt)
+    if not wins:
+        raise ValueError("fit_localiser: no clip has annotated hand boxes on its segments' frames "
+                         "(the localiser learns where the annotated box is).")
+    inputs = window_inputs(np.stack(wins).reshape(len(wins), -1), (side, side))
+    targets = box_targets(boxes, hands)
+    loc = BoxLocaliser(weights={}, window_side=side)
+    weights, losses = _cnn_torch.train_regression(inputs, targets, tuple(loc.channels), int(loc.hidden),
+                                                  epochs=epochs, seed=config.seed, progress=progress,
+                                                  torch=torch)
+    loc.weights = weights
+    loc.info = {"examples": int(len(wins)), "epochs": int(epochs), "losses": [float(v) for v in losses]}
+    log(f"localiser: {len(wins)} context windows, {epochs} epochs, loss {losses[0]:.4f} -> {losses[-1]:.4f}")
+    return loc
