@@ -29,6 +29,7 @@ example:
   handcoach train-gestures train -o model_fixed --no-light-gain  # the background not scaled to the room's light
   handcoach train-gestures train -o model_steady --steady   # fewer false alarms, slower teaching by camera
   handcoach train-gestures train -o model_box --box-choice  # each track read at the box most like a hand's
+  handcoach train-gestures train -o model_loc --localiser  # a CNN moves each track's box onto the hand (PyTorch to train)
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6  # one fit, no CV
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6 --work w --workers 2
@@ -86,6 +87,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "pipeline; on held-out renders fewer false alarms for about as many detections "
                              "at strict thresholds, no gain at the default one; see evaluate-gestures "
                              "--threshold)")
+    parser.add_argument("--localiser", action="store_true",
+                        help="first train a small CNN that moves each tracked box onto the hand (from the "
+                             "annotated boxes), then cut and read every track's window at the box it gives "
+                             "(either classifier; needs PyTorch to train, not to run; a second pass over "
+                             "the clips and a slower pipeline)")
+    parser.add_argument("--localiser-epochs", type=int, default=None, metavar="N",
+                        help="passes over the localiser's training windows (default 8)")
     parser.add_argument("--classifier", choices=("svm", "cnn"), default="svm",
                         help="'svm': LBP histograms and five linear SVMs (the paper's; default); 'cnn': a "
                              "small convolutional network over the windows' pixels (on held-out renders "
@@ -145,17 +153,26 @@ def run(args) -> int:
         if args.epochs < 1:
             raise ValueError(f"--epochs must be >= 1. Got {args.epochs} instead.")
         cnn["epochs"] = args.epochs
+    localiser = {}
+    if args.localiser_epochs is not None:
+        if not args.localiser:
+            raise ValueError("--localiser-epochs is a setting of --localiser.")
+        if args.localiser_epochs < 1:
+            raise ValueError(f"--localiser-epochs must be >= 1. Got {args.localiser_epochs} instead.")
+        localiser["localiser_epochs"] = args.localiser_epochs
     if args.classifier == "cnn":
         if lbp:
             raise ValueError("--hog-cell and --ternary are LBP settings; --classifier cnn reads the pixels.")
         if args.box_choice:
             raise ValueError("--box-choice rates the LBP histograms of the SVMs; --classifier cnn has none.")
+    if args.classifier == "cnn" or args.localiser:
         from handcoach.gestures.cnn import TORCH_MISSING
 
         try:
             import torch  # noqa: F401  (fail before the windows are cut, not after)
         except ImportError:
-            raise ValueError(TORCH_MISSING) from None
+            what = "--classifier cnn" if args.classifier == "cnn" else "--localiser"
+            raise ValueError(TORCH_MISSING.replace("--classifier cnn", what)) from None
     fixed = {}
     if args.threshold is not None:
         if not math.isfinite(args.threshold):
@@ -180,7 +197,8 @@ def run(args) -> int:
     config = TrainConfig(recognizer=recognizer, n_splits=folds, frame_step=args.frame_step,
                          threshold_grid=threshold_grid,
                          seed=args.seed, select=args.select, jitter=args.jitter, lbp=lbp,
-                         classifier=args.classifier, cnn=cnn, box_choice=args.box_choice)
+                         classifier=args.classifier, cnn=cnn, box_choice=args.box_choice,
+                         localiser=args.localiser, **localiser)
     config = replace(config, **fixed)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1. Got {args.workers} instead.")

@@ -145,6 +145,31 @@ def test_train_gestures_cnn_without_pytorch_says_how_to_install_it_and_writes_no
     assert not model.exists()
 
 
+def test_train_gestures_localiser_without_pytorch_says_how_to_install_it_and_writes_nothing(synth_clips, tmp_path,
+                                                                                            capsys, no_torch):
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--quiet", "--localiser"]) == 2
+    assert "--localiser needs PyTorch" in capsys.readouterr().err
+    assert not model.exists()
+
+
+def test_train_gestures_localiser_epochs_is_refused_without_the_localiser(synth_clips, tmp_path, capsys):
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--localiser-epochs", "3"]) == 2
+    assert "--localiser-epochs is a setting of --localiser" in capsys.readouterr().err
+
+
+def test_train_gestures_localiser_writes_a_model_that_carries_it(synth_clips, tmp_path, capsys):
+    pytest.importorskip("torch")
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--quiet", "--localiser",
+                 "--localiser-epochs", "2", "--threshold", "0", "--C", "0.1"]) == 0
+    assert "localiser:" in capsys.readouterr().out
+    from handcoach.gestures import load_model
+
+    loc = load_model(model).localiser
+    assert loc is not None and loc.info["epochs"] == 2 and loc.info["examples"] > 100
+
+
 def test_train_gestures_epochs_is_refused_without_the_cnn(synth_clips, tmp_path, capsys):
     assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--epochs", "3"]) == 2
     assert "--epochs is a setting of --classifier cnn" in capsys.readouterr().err
