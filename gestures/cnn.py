@@ -121,7 +121,15 @@ def _one_blas_thread():
 
 
 def forward(weights: dict, inputs: np.ndarray) -> np.ndarray:
-    """Logits ``(n, n_classes)`` of the network ``weights`` on ``inputs`` ``(n, 2, h, w)``."""
+    """Logits ``(n, n_classes)`` of the network ``weights`` on ``inputs`` ``(n, 2, h, w)`` (up
+    to `SMALL_BATCH` windows on one BLAS thread)."""
+    if len(inputs) > SMALL_BATCH:
+        return _forward(weights, inputs)
+    with _one_blas_thread():
+        return _forward(weights, inputs)
+
+
+def _forward(weights, inputs):
     x = inputs
     for name in LAYERS[:3]:
         x = _relu_pool(_conv(x, weights[f"{name}.w"], weights[f"{name}.b"]))
@@ -285,11 +293,7 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
 
     def logits(self, X) -> np.ndarray:
         """The network's logits ``(n, n_classes)`` of flattened windows (no validation)."""
-        x = window_inputs(X, self.window_shape_)
-        if len(x) > SMALL_BATCH:
-            return forward(self.weights_, x)
-        with _one_blas_thread():
-            return forward(self.weights_, x)
+        return forward(self.weights_, window_inputs(X, self.window_shape_))
 
     def scores(self, X) -> np.ndarray:
         """Gesture scores ``(n, n_gestures)``: each gesture's logit minus the none logit (without a

@@ -347,6 +347,12 @@ class WindowCache:
         h.update(json.dumps(cut, sort_keys=True, default=str).encode())  # with path and annotation: its seed
         h.update(self._code_digest().encode())
         if localiser is not None:
+            import inspect
+
+            from handcoach.gestures import cnn, localiser as localiser_module
+
+            for module in (cnn, localiser_module):
+                h.update(Path(inspect.getfile(module)).read_bytes())
             h.update(json.dumps([localiser.grow, localiser.window_side]).encode())
             for name in sorted(localiser.weights):
                 h.update(name.encode() + np.ascontiguousarray(localiser.weights[name]).tobytes())
