@@ -279,7 +279,7 @@ def test_a_small_batch_runs_blas_on_one_thread_and_leaves_the_process_setting_as
     clf = _random_cnn()
     X = np.random.default_rng(4).integers(0, 256, (3, 16 * 16)).astype(np.float32)
     seen = []
-    real = cnn.forward
+    real = cnn._forward
 
     def spy(weights, inputs):
         seen.append({i["user_api"]: i["num_threads"] for i in threadpool_info()}.get("blas"))
@@ -287,11 +287,11 @@ def test_a_small_batch_runs_blas_on_one_thread_and_leaves_the_process_setting_as
 
     before = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
     try:
-        cnn.forward = spy
+        cnn._forward = spy
         small = clf.logits(X)
         big = clf.logits(np.repeat(X, cnn.SMALL_BATCH, axis=0))
     finally:
-        cnn.forward = real
+        cnn._forward = real
     assert seen[0] == 1  # the small batch
     assert seen[1] == max(before)  # a big one keeps the process's threads
     assert [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"] == before
