@@ -30,6 +30,7 @@ example:
   handcoach train-gestures train -o model_steady --steady   # fewer false alarms, slower teaching by camera
   handcoach train-gestures train -o model_box --box-choice  # each track read at the box most like a hand's
   handcoach train-gestures train -o model_loc --localiser  # a CNN moves each track's box onto the hand (PyTorch to train)
+  handcoach train-gestures train big -o model_cnn_loc --localiser-for model_cnn  # only a localiser, added to a model
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6  # one fit, no CV
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6 --work w --workers 2
@@ -92,6 +93,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "annotated boxes), then cut and read every track's window at the box it gives "
                              "(either classifier; needs PyTorch to train, not to run; a second pass over "
                              "the clips and a slower pipeline)")
+    parser.add_argument("--localiser-for", type=Path, default=None, metavar="MODEL",
+                        help="train only a localiser (on CLIPS, with MODEL's recogniser settings) and write "
+                             "MODEL with it to -o; MODEL's classifier is kept as it is, reading every track "
+                             "at the box the localiser gives (--frame-step, --seed and --localiser-epochs apply)")
     parser.add_argument("--localiser-epochs", type=int, default=None, metavar="N",
                         help="passes over the localiser's training windows (default 8)")
     parser.add_argument("--classifier", choices=("svm", "cnn"), default="svm",
@@ -154,6 +159,8 @@ def run(args) -> int:
             raise ValueError(f"--epochs must be >= 1. Got {args.epochs} instead.")
         cnn["epochs"] = args.epochs
     localiser = {}
+    if args.localiser_for is not None:
+        return _localiser_for(args, clips)
     if args.localiser_epochs is not None:
         if not args.localiser:
             raise ValueError("--localiser-epochs is a setting of --localiser.")
@@ -222,4 +229,31 @@ def run(args) -> int:
         shutil.rmtree(work, ignore_errors=True)
     else:
         print(f"kept the cut windows in {work / 'windows'} (for the next train-gestures --work {work})")
+    return 0
+
+
+def _localiser_for(args, clips) -> int:
+    """``--localiser-for MODEL``: fit a localiser on ``clips`` and write MODEL with it to -o."""
+    from dataclasses import replace
+
+    from handcoach.gestures import TrainConfig, load_model, save_model
+    from handcoach.gestures.cnn import TORCH_MISSING
+    from handcoach.gestures.localiser import fit_localiser
+
+    if args.localiser or args.box_choice or args.classifier != "svm" or args.threshold is not None:
+        raise ValueError("--localiser-for trains a localiser only; --localiser, --box-choice, --classifier "
+                         "and --threshold are settings of a whole training.")
+    epochs = 8 if args.localiser_epochs is None else args.localiser_epochs
+    if epochs < 1:
+        raise ValueError(f"--localiser-epochs must be >= 1. Got {epochs} instead.")
+    model = load_model(args.localiser_for)
+    try:
+        import torch  # noqa: F401  (fail before the windows are cut, not after)
+    except ImportError:
+        raise ValueError(TORCH_MISSING.replace("--classifier cnn", "--localiser-for")) from None
+    config = TrainConfig(recognizer=model.config, frame_step=args.frame_step, seed=args.seed)
+    model = replace(model, localiser=fit_localiser(clips, config, progress=not args.quiet, epochs=epochs),
+                    info={**model.info, "localiser_clips": [str(c.path) for c in clips]})
+    save_model(model, args.output)
+    print(f"wrote {args.output} ({args.localiser_for} with a localiser)")
     return 0

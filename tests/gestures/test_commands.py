@@ -170,6 +170,37 @@ def test_train_gestures_localiser_writes_a_model_that_carries_it(synth_clips, tm
     assert loc is not None and loc.info["epochs"] == 2 and loc.info["examples"] > 100
 
 
+def test_localiser_for_adds_a_localiser_to_a_model_and_keeps_its_classifier(synth_clips, synth_model, tmp_path, capsys):
+    pytest.importorskip("torch")
+    import numpy as np
+
+    from handcoach.gestures import load_model, save_model
+
+    base = save_model(synth_model, tmp_path / "base")
+    out = tmp_path / "with_loc"
+    assert main(["train-gestures", str(synth_clips), "-o", str(out), "--quiet", "--localiser-for", str(base),
+                 "--localiser-epochs", "2"]) == 0
+    assert "with a localiser" in capsys.readouterr().out
+    model = load_model(out)
+    assert model.localiser is not None and model.localiser.info["epochs"] == 2
+    np.testing.assert_array_equal(model.classifier.coef_, synth_model.classifier.coef_)
+    assert load_model(base).localiser is None
+
+
+def test_localiser_for_refuses_the_settings_of_a_whole_training_and_needs_pytorch(synth_clips, synth_model, tmp_path,
+                                                                                  capsys, no_torch):
+    from handcoach.gestures import save_model
+
+    base = save_model(synth_model, tmp_path / "base")
+    out = tmp_path / "out"
+    assert main(["train-gestures", str(synth_clips), "-o", str(out), "--localiser-for", str(base),
+                 "--classifier", "cnn"]) == 2
+    assert "--localiser-for trains a localiser only" in capsys.readouterr().err
+    assert main(["train-gestures", str(synth_clips), "-o", str(out), "--localiser-for", str(base)]) == 2
+    assert "--localiser-for needs PyTorch" in capsys.readouterr().err
+    assert not out.exists()
+
+
 def test_train_gestures_epochs_is_refused_without_the_cnn(synth_clips, tmp_path, capsys):
     assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--epochs", "3"]) == 2
     assert "--epochs is a setting of --classifier cnn" in capsys.readouterr().err
