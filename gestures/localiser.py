@@ -115,11 +115,10 @@ def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=pr
     ValueError
         If no clip has annotated boxes on its segments' frames.
     """
-    from tqdm.auto import tqdm
-
     from handcoach.gestures.cnn import TORCH_MISSING
     from handcoach.gestures.pipeline import HandFinder
-    from handcoach.gestures.roi import box_iou
+    from handcoach.gestures.roi import box_iou, boxes_about
+    from handcoach.gestures.train import boxed_frames
 
     try:
         import torch
@@ -132,37 +131,21 @@ def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=pr
     rng = np.random.default_rng(config.seed + 11)
     wins, boxes, hands = [], [], []
     finder = HandFinder(config.recognizer)
-    boxed = [c for c in clips if c.annotation is not None and c.annotation.segments and c.annotation.boxes]
-    with tqdm(total=sum(c.n_frames for c in boxed), desc="localiser windows", unit="frame",
-              disable=not progress) as bar:
-        for clip in boxed:
-            ann = clip.annotation
-            gts = {b.frame: b.as_xywh() for b in ann.boxes}
-            finder.reset()
-            for i, t, frame in clip.frames():
-                obs = finder(frame, t)
-                bar.update(1)
-                gt = gts.get(i) if ann.gesture_at(i) is not None else None
-                if gt is None:
-                    continue
-                near = [tb for _, tb, _ in obs.tracks if box_iou(tb, gt) > 0.15]
-                for tb in near:
-                    if box_iou(tb, gt) >= config.min_overlap:
-                        finder.learn_skin(tb)
-                if i % config.frame_step:
-                    continue
-                gx, gy, gw, gh = gt
-                for _ in range(4):
-                    dx, dy = rng.uniform(-0.35, 0.35, 2)
-                    sw, sh = np.exp(rng.uniform(-0.5, 0.5, 2))
-                    w, h = gw * sw, gh * sh
-                    near.append((gx + gw / 2 + dx * gw - w / 2, gy + gh / 2 + dy * gh - h / 2, w, h))
-                for b in near:
-                    win = finder.window(context_box(b, grow), restrict=False)
-                    if win is not None:
-                        wins.append(win.copy())
-                        boxes.append(b)
-                        hands.append(gt)
+    for i, obs, gt in boxed_frames(clips, finder, progress, "localiser windows"):
+        if gt is None:
+            continue
+        near = [tb for _, tb, _ in obs.tracks if box_iou(tb, gt) > 0.15]
+        for tb in near:
+            if box_iou(tb, gt) >= config.min_overlap:
+                finder.learn_skin(tb)
+        if i % config.frame_step:
+            continue
+        for b in near + boxes_about(gt, 4, rng, 0.35, 0.5):
+            win = finder.window(context_box(b, grow), restrict=False)
+            if win is not None:
+                wins.append(win.copy())
+                boxes.append(b)
+                hands.append(gt)
     if not wins:
         raise ValueError("fit_localiser: no clip has annotated hand boxes on its segments' frames "
                          "(the localiser learns where the annotated box is).")

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-__all__ = ["RoiResult", "MotionROI", "ArmCut", "ColourEdgeROI", "SkinBox", "SkinHistogram", "box_iou"]
+__all__ = ["RoiResult", "MotionROI", "ArmCut", "ColourEdgeROI", "SkinBox", "SkinHistogram", "box_iou", "boxes_about"]
 
 
 @dataclass
@@ -41,6 +41,20 @@ class RoiResult:
     mask: np.ndarray
     area: int = 0
     candidates: list = field(default_factory=list)
+
+
+def boxes_about(box, n, rng, shift, scale) -> list:
+    """``n`` random boxes about ``box`` ``(x, y, w, h)``: the centre moved by up to ``shift`` of
+    the width and height, each side scaled by ``exp(u)``, ``u`` uniform in +-``scale``
+    (``rng``: a numpy Generator)."""
+    x, y, w, h = box
+    out = []
+    for _ in range(n):
+        dx, dy = rng.uniform(-shift, shift, 2)
+        sw, sh = np.exp(rng.uniform(-scale, scale, 2))
+        bw, bh = w * sw, h * sh
+        out.append((x + w / 2 + dx * w - bw / 2, y + h / 2 + dy * h - bh / 2, bw, bh))
+    return out
 
 
 def box_iou(a, b) -> float:

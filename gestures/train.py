@@ -38,7 +38,7 @@ from handcoach.gestures.classifier import GestureSVMs
 from handcoach.gestures.descriptor import LBPTransformer
 from handcoach.gestures.model_io import GestureModel
 from handcoach.gestures.pipeline import HandFinder, RecognizerConfig
-from handcoach.gestures.roi import box_iou
+from handcoach.gestures.roi import box_iou, boxes_about
 
 __all__ = ["TrainConfig", "WindowCache", "collect_windows", "train_model", "fit_box_scorer"]
 
@@ -276,14 +276,8 @@ def _collect_clip(clip, config, progress=None, localiser=None):
         if gesture is not None:
             if box is not None:
                 add(finder.window(box, restrict=False), gesture)
-                bx, by, bw, bh = box
-                for _ in range(config.jitter):
-                    dx, dy = rng.uniform(-config.jitter_shift, config.jitter_shift, 2)
-                    sw, sh = np.exp(rng.uniform(-config.jitter_scale, config.jitter_scale, 2))
-                    jw, jh = bw * sw, bh * sh
-                    jx = bx + bw / 2 + dx * bw - jw / 2
-                    jy = by + bh / 2 + dy * bh - jh / 2
-                    add(finder.window((jx, jy, jw, jh)), gesture)
+                for jbox in boxes_about(box, config.jitter, rng, config.jitter_shift, config.jitter_scale):
+                    add(finder.window(jbox), gesture)
             for tid, tbox, win in obs.tracks:
                 iou = 1.0 if box is None and len(obs.tracks) == 1 else box_iou(tbox, box)
                 # another mover, away from the hand, is "none"; a box partly on it is neither
@@ -605,6 +599,24 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     return GestureModel(config.recognizer, descriptor, classifier, info, box_scorer=box_scorer, localiser=localiser)
 
 
+def boxed_frames(clips, finder, progress, desc):
+    """``(frame index, finder's observation, annotated hand box or None)`` of every frame of the
+    clips whose segments have annotated boxes, ``finder`` (a `HandFinder`) run over them (reset
+    at each clip); the box is None outside the segments and on frames without one."""
+    from tqdm.auto import tqdm
+
+    boxed = [c for c in clips if c.annotation is not None and c.annotation.segments and c.annotation.boxes]
+    with tqdm(total=sum(c.n_frames for c in boxed), desc=desc, unit="frame", disable=not progress) as bar:
+        for clip in boxed:
+            ann = clip.annotation
+            boxes = {b.frame: b.as_xywh() for b in ann.boxes}
+            finder.reset()
+            for i, t, frame in clip.frames():
+                obs = finder(frame, t)
+                bar.update(1)
+                yield i, obs, (boxes.get(i) if ann.gesture_at(i) is not None else None)
+
+
 def fit_box_scorer(clips, config: TrainConfig, descriptor, progress: bool = False):
     """Fit the box scorer of ``TrainConfig.box_choice``: a ridge regression from the LBP
     histograms (``descriptor``, fitted) of a window to the IoU of its box with the annotated
@@ -616,35 +628,18 @@ def fit_box_scorer(clips, config: TrainConfig, descriptor, progress: bool = Fals
     Returns ``(weights, info)``: the ``(n_features + 1,)`` float64 array of the coefficients
     and, last, the intercept; and ``{"samples": n, "r2": R^2 on the examples}``."""
     from sklearn.linear_model import Ridge
-    from tqdm.auto import tqdm
 
     rng = np.random.default_rng(config.seed + 7)
     X, target = [], []
     finder = HandFinder(config.recognizer)
-    boxed = [c for c in clips if c.annotation is not None and c.annotation.segments and c.annotation.boxes]
-    with tqdm(total=sum(c.n_frames for c in boxed), desc="box scorer", unit="frame", disable=not progress) as bar:
-        for clip in boxed:
-            ann = clip.annotation
-            boxes = {b.frame: b.as_xywh() for b in ann.boxes}
-            finder.reset()
-            for i, t, frame in clip.frames():
-                obs = finder(frame, t)
-                bar.update(1)
-                gt = boxes.get(i)
-                if gt is None or i % config.frame_step or ann.gesture_at(i) is None:
-                    continue
-                gx, gy, gw, gh = gt
-                cands = [tb for _, tb, _ in obs.tracks]
-                for _ in range(6):
-                    dx, dy = rng.uniform(-0.35, 0.35, 2)
-                    sw, sh = np.exp(rng.uniform(-0.5, 0.5, 2))
-                    w, h = gw * sw, gh * sh
-                    cands.append((gx + gw / 2 + dx * gw - w / 2, gy + gh / 2 + dy * gh - h / 2, w, h))
-                for b in cands:
-                    win = finder.window(b)
-                    if win is not None:
-                        X.append(descriptor.describe(win))
-                        target.append(box_iou(b, gt))
+    for i, obs, gt in boxed_frames(clips, finder, progress, "box scorer"):
+        if gt is None or i % config.frame_step:
+            continue
+        for b in [tb for _, tb, _ in obs.tracks] + boxes_about(gt, 6, rng, 0.35, 0.5):
+            win = finder.window(b)
+            if win is not None:
+                X.append(descriptor.describe(win))
+                target.append(box_iou(b, gt))
     if len(target) < 2:
         raise ValueError("train_model: box_choice needs clips with annotated boxes on their segments' frames.")
     X, target = np.asarray(X), np.asarray(target)
