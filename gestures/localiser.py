@@ -15,6 +15,17 @@ The network is `cnn`'s (three convolutions with max pooling, two dense layers; f
 place of the classes), trained with PyTorch on the tracker's boxes near the hand and boxes
 about the annotated one, and kept as plain float32 arrays run by `cnn.forward`: a model with a
 localiser stays data, and runs without PyTorch.
+
+Measured (issue 5: five held-out render sets, 245 segments; detection / false alarms per
+minute): a localiser fitted on the 200 training clips (103,309 context windows, 8 epochs) added
+to the 200-clip CNN (``train-gestures train big -o M --localiser-for model_cnn200``) took the
+tracking IoU from 0.53 to 0.62 and gave 3.7-5.6 points more at equal false alarms between 1.3
+and 4.5 per minute (77.2 % / 2.9 against 73.5 % / 3.0; 74.5 % / 1.35 against 68.9 % / 1.4), none
+at the strictest thresholds (68.4 % / 0.72 against 68.1 % / 0.90). The 40-clip SVMs cut and read
+through a localiser of the same 40 clips gained nothing (67.9 % / 9.5 against 66.5 % / 8.4 at
+0.5; 40.6 % / 1.08 against 46.9 % / 1.08 at 1.0). A localiser attached to the 40-clip SVMs
+without cutting their training windows through it doubled their false alarms (a script's
+localiser: 68.6 % / 19.9). It costs about a third of the pipeline's speed.
 """
 from __future__ import annotations
 

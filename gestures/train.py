@@ -108,7 +108,10 @@ class TrainConfig:
     (`evaluate-gestures --threshold`); not the default."""
     localiser: bool = False
     """Fit a `BoxLocaliser` first (`fit_localiser`; needs PyTorch) and cut every track's window
-    at the box it moves the track's to, as the recogniser then reads it."""
+    at the box it moves the track's to, as the recogniser then reads it. Measured on the 40
+    clips with the SVMs (issue 5, five held-out sets): no gain (67.9 % detected with 9.5 false
+    alarms per minute against 66.5 % with 8.4; fewer at strict thresholds), at half the speed;
+    added to the 200-clip CNN (`localiser`'s docstring), 4-6 points more at equal false alarms."""
     localiser_epochs: int = 8
     """The localiser's training epochs."""
     seed: int = 0
