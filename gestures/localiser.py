@@ -18,10 +18,11 @@ localiser stays data, and runs without PyTorch.
 
 Measured (issue 5: five held-out render sets, 245 segments; detection / false alarms per
 minute): a localiser fitted on the 200 training clips (103,309 context windows, 8 epochs) added
-to the 200-clip CNN (``train-gestures train big -o M --localiser-for model_cnn200``) took the
-tracking IoU from 0.53 to 0.62 and gave 3.7-5.6 points more at equal false alarms between 1.3
-and 4.5 per minute (77.2 % / 2.9 against 73.5 % / 3.0; 74.5 % / 1.35 against 68.9 % / 1.4), none
-at the strictest thresholds (68.4 % / 0.72 against 68.1 % / 0.90). The 40-clip SVMs cut and read
+to the 200-clip CNN (``train-gestures train big -o M --localiser-for model_cnn200``), two
+steps, took the tracking IoU from 0.53 to 0.64 and gave 5-8 points more at equal false alarms
+between 1.3 and 4.5 per minute (80.6 % / 3.3 against 73.5 % / 3.0; 77.4 % / 1.5 against 68.9 %
+/ 1.4), none at the strictest thresholds (63.1 % / 0.72 against 68.1 % / 0.90); one step 3.7-5.6
+points (tracking IoU 0.62). The 40-clip SVMs cut and read
 through a localiser of the same 40 clips gained nothing (67.9 % / 9.5 against 66.5 % / 8.4 at
 0.5; 40.6 % / 1.08 against 46.9 % / 1.08 at 1.0). A localiser attached to the 40-clip SVMs
 without cutting their training windows through it doubled their false alarms (a script's
@@ -78,6 +79,10 @@ class BoxLocaliser:
     window_side: int = 48
     grow: float = 1.4
     """The context window's box: the tracked box grown by this about its centre."""
+    steps: int = 2
+    """Times the box is moved: each step looks again about the box the last one gave (two
+    steps: 81.3 % detected with 4.2 false alarms per minute, one: 78.4 % with 4.3; the 200-clip
+    CNN, issue 5)."""
     info: dict = field(default_factory=dict)
     """What training measured (examples, epochs, losses); JSON-ready."""
 
@@ -96,30 +101,31 @@ class BoxLocaliser:
         """``[(track_id, box, window)]`` of a `HandFinder`'s last frame with every box moved to
         where the localiser puts the hand, and its window cut there (the track's own where a
         window cannot be cut)."""
-        if not tracks:
-            return tracks
-        ctx = [finder.window(context_box(box, self.grow), restrict=False) for _, box, _ in tracks]
-        ok = [k for k, w in enumerate(ctx) if w is not None]
-        if not ok:
-            return tracks
-        moved = apply_targets([tracks[k][1] for k in ok], self.predict([ctx[k] for k in ok]))
+        boxes = [box for _, box, _ in tracks]
+        for _ in range(self.steps):
+            ctx = [finder.window(context_box(box, self.grow), restrict=False) for box in boxes]
+            ok = [k for k, w in enumerate(ctx) if w is not None]
+            if not ok:
+                break
+            for k, b in zip(ok, apply_targets([boxes[k] for k in ok], self.predict([ctx[k] for k in ok]))):
+                boxes[k] = tuple(float(v) for v in b)
         out = list(tracks)
-        for k, b in zip(ok, moved):
-            box = tuple(float(v) for v in b)
-            win = finder.window(box)
+        for k, box in enumerate(boxes):
+            win = finder.window(box) if box is not tracks[k][1] else None
             if win is not None:
                 out[k] = (tracks[k][0], box, win)
         return out
 
 
-def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=print) -> BoxLocaliser:
+def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=print, steps: int = 2) -> BoxLocaliser:
     """Train a `BoxLocaliser` on the clips with annotated boxes (``config``: a `TrainConfig`).
 
     Its examples are, on every ``frame_step``-th frame of a segment with an annotated box, the
     context windows of the tracker's boxes that overlap the hand box by IoU > 0.15 and of 4
     boxes about the hand box (centre moved by up to 0.35 of its sides, sides scaled by up to
     ``exp(+-0.5)``: about the spread of the tracker's boxes), each with `box_targets`. The
-    hand's colour model is taught as `train_model`'s cut teaches it. Needs PyTorch.
+    hand's colour model is taught as `train_model`'s cut teaches it. ``steps``: the trained
+    localiser's `BoxLocaliser.steps`. Needs PyTorch.
 
     Raises
     ------
@@ -162,7 +168,7 @@ def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=pr
                          "(the localiser learns where the annotated box is).")
     inputs = window_inputs(np.stack(wins).reshape(len(wins), -1), (side, side))
     targets = box_targets(boxes, hands)
-    loc = BoxLocaliser(weights={}, window_side=side)
+    loc = BoxLocaliser(weights={}, window_side=side, steps=steps)
     weights, losses = _cnn_torch.train_regression(inputs, targets, tuple(loc.channels), int(loc.hidden),
                                                   epochs=epochs, seed=config.seed, progress=progress,
                                                   torch=torch)

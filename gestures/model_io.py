@@ -108,7 +108,8 @@ def save_model(model: GestureModel, path) -> Path:
     }
     if loc is not None:
         header["localiser"] = {"channels": [int(c) for c in loc.channels], "hidden": int(loc.hidden),
-                               "window_side": int(loc.window_side), "grow": float(loc.grow), "info": loc.info}
+                               "window_side": int(loc.window_side), "grow": float(loc.grow), "steps": int(loc.steps),
+                               "info": loc.info}
     arrays = {
         "header": np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8),
         **weights,
@@ -192,8 +193,11 @@ def _load_localiser(path, header, arrays):
     try:
         lp = dict(header["localiser"])
         loc = BoxLocaliser(weights={}, channels=tuple(int(c) for c in lp["channels"]), hidden=int(lp["hidden"]),
-                           window_side=int(lp["window_side"]), grow=float(lp["grow"]), info=dict(lp.get("info", {})))
-        if len(loc.channels) != 3 or min(loc.channels + (loc.hidden, loc.window_side)) < 1 or not loc.grow > 0:
+                           window_side=int(lp["window_side"]), grow=float(lp["grow"]),
+                           steps=int(lp.get("steps", 1)),  # files from before the setting: one step
+                           info=dict(lp.get("info", {})))
+        if (len(loc.channels) != 3 or min(loc.channels + (loc.hidden, loc.window_side, loc.steps)) < 1
+                or not loc.grow > 0):
             raise ValueError(f"settings {lp!r} out of range")
         for name, shape in loc.shapes().items():
             a = arrays.get(f"localiser.{name}")

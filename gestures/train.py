@@ -114,6 +114,8 @@ class TrainConfig:
     added to the 200-clip CNN (`localiser`'s docstring), 4-6 points more at equal false alarms."""
     localiser_epochs: int = 8
     """The localiser's training epochs."""
+    localiser_steps: int = 2
+    """`BoxLocaliser.steps` of the localiser fitted."""
     seed: int = 0
     """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
     classifier: str = "svm"
@@ -127,9 +129,10 @@ class TrainConfig:
     gesture nine times as likely as no gesture)."""
 
     def __post_init__(self):
-        for name in ("n_splits", "frame_step", "random_none_per_clip", "jitter", "localiser_epochs"):
+        for name in ("n_splits", "frame_step", "random_none_per_clip", "jitter", "localiser_epochs",
+                     "localiser_steps"):
             v = getattr(self, name)
-            low = 2 if name == "n_splits" else (1 if name in ("frame_step", "localiser_epochs") else 0)
+            low = 2 if name == "n_splits" else (1 if name in ("frame_step", "localiser_epochs", "localiser_steps") else 0)
             if isinstance(v, bool) or not isinstance(v, int) or (v < low and not (name == "n_splits" and v == 0)):
                 also = " (or 0: no cross-validation)" if name == "n_splits" else ""
                 raise ValueError(f"The '{name}' field of TrainConfig must be an int >= {low}{also}. Got {v!r} instead.")
@@ -474,7 +477,8 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     if localiser is None and config.localiser:
         from handcoach.gestures.localiser import fit_localiser
 
-        localiser = fit_localiser(clips, config, progress=progress, epochs=config.localiser_epochs, log=log)
+        localiser = fit_localiser(clips, config, progress=progress, epochs=config.localiser_epochs, log=log,
+                                  steps=config.localiser_steps)
     total = sum(c.n_frames for c in clips)
     with tqdm(total=total, desc="windows", unit="frame", disable=not progress) as bar:
         collected = _collect(clips, config, progress=bar, cache=cache, workers=workers, localiser=localiser)

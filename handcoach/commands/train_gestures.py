@@ -96,7 +96,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--localiser-for", type=Path, default=None, metavar="MODEL",
                         help="train only a localiser (on CLIPS, with MODEL's recogniser settings) and write "
                              "MODEL with it to -o; MODEL's classifier is kept as it is, reading every track "
-                             "at the box the localiser gives (--frame-step, --seed and --localiser-epochs apply)")
+                             "at the box the localiser gives (--frame-step, --seed, --localiser-epochs and "
+                             "--localiser-steps apply)")
+    parser.add_argument("--localiser-steps", type=int, default=None, metavar="N",
+                        help="times the localiser moves a box, each time looking about the box it gave "
+                             "(default 2: on held-out renders 3 points more than 1 with the 200-clip CNN)")
     parser.add_argument("--localiser-epochs", type=int, default=None, metavar="N",
                         help="passes over the localiser's training windows (default 8)")
     parser.add_argument("--classifier", choices=("svm", "cnn"), default="svm",
@@ -167,6 +171,12 @@ def run(args) -> int:
         if args.localiser_epochs < 1:
             raise ValueError(f"--localiser-epochs must be >= 1. Got {args.localiser_epochs} instead.")
         localiser["localiser_epochs"] = args.localiser_epochs
+    if args.localiser_steps is not None:
+        if not args.localiser:
+            raise ValueError("--localiser-steps is a setting of --localiser.")
+        if args.localiser_steps < 1:
+            raise ValueError(f"--localiser-steps must be >= 1. Got {args.localiser_steps} instead.")
+        localiser["localiser_steps"] = args.localiser_steps
     if args.classifier == "cnn":
         if lbp:
             raise ValueError("--hog-cell and --ternary are LBP settings; --classifier cnn reads the pixels.")
@@ -244,15 +254,16 @@ def _localiser_for(args, clips) -> int:
         raise ValueError("--localiser-for trains a localiser only; --localiser, --box-choice, --classifier "
                          "and --threshold are settings of a whole training.")
     epochs = 8 if args.localiser_epochs is None else args.localiser_epochs
-    if epochs < 1:
-        raise ValueError(f"--localiser-epochs must be >= 1. Got {epochs} instead.")
+    steps = 2 if args.localiser_steps is None else args.localiser_steps
+    if epochs < 1 or steps < 1:
+        raise ValueError(f"--localiser-epochs and --localiser-steps must be >= 1. Got {epochs} and {steps}.")
     model = load_model(args.localiser_for)
     try:
         import torch  # noqa: F401  (fail before the windows are cut, not after)
     except ImportError:
         raise ValueError(TORCH_MISSING.replace("--classifier cnn", "--localiser-for")) from None
     config = TrainConfig(recognizer=model.config, frame_step=args.frame_step, seed=args.seed)
-    model = replace(model, localiser=fit_localiser(clips, config, progress=not args.quiet, epochs=epochs),
+    model = replace(model, localiser=fit_localiser(clips, config, progress=not args.quiet, epochs=epochs, steps=steps),
                     info={**model.info, "localiser_clips": [str(c.path) for c in clips]})
     save_model(model, args.output)
     print(f"wrote {args.output} ({args.localiser_for} with a localiser)")

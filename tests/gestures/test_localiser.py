@@ -14,10 +14,10 @@ from handcoach.gestures.roi import box_iou
 from test_model_io import _rewrite_arrays
 
 
-def _constant_localiser(target, side=48, channels=(4, 4, 8), hidden=8):
+def _constant_localiser(target, side=48, channels=(4, 4, 8), hidden=8, steps=1):
     """A localiser whose network outputs ``target`` whatever it sees (all weights zero but the
     output bias)."""
-    loc = BoxLocaliser(weights={}, channels=channels, hidden=hidden, window_side=side)
+    loc = BoxLocaliser(weights={}, channels=channels, hidden=hidden, window_side=side, steps=steps)
     loc.weights = {k: np.zeros(s, np.float32) for k, s in loc.shapes().items()}
     loc.weights["out.b"] = np.asarray(target, np.float32)
     return loc
@@ -63,6 +63,21 @@ def test_the_localiser_moves_every_track_and_cuts_its_window_at_the_moved_box(sy
     assert moved_any
 
 
+def test_each_step_moves_the_box_again_from_where_the_last_one_put_it(synth_clips):
+    clip = next(c for c in list_clips(synth_clips) if c.annotation.segments)
+    finder = HandFinder()
+    target = [0.1, 0.05, np.log(0.8), np.log(0.9)]
+    one, two = _constant_localiser(target), _constant_localiser(target, steps=2)
+    compared = 0
+    for i, t, frame in clip.frames():
+        obs = finder(frame, t)
+        for (_, b1, _), (_, b2, w2) in zip(one.refine(finder, obs.tracks), two.refine(finder, obs.tracks)):
+            np.testing.assert_allclose(b2, apply_targets([b1], [target])[0], rtol=1e-5, atol=1e-3)
+            np.testing.assert_array_equal(w2, finder.window(b2))
+            compared += 1
+    assert compared > 10
+
+
 def test_the_recogniser_reads_each_track_at_the_box_its_localiser_gives(synth_clips, synth_model):
     clip = next(c for c in list_clips(synth_clips) if c.annotation.segments)
     loc = _constant_localiser([0.3, 0.0, np.log(0.6), np.log(0.6)])
@@ -82,13 +97,13 @@ def test_the_recogniser_reads_each_track_at_the_box_its_localiser_gives(synth_cl
 
 
 def test_a_localiser_is_saved_and_read_back_and_a_damaged_one_is_named(synth_model, tmp_path):
-    loc = _constant_localiser([0.1, 0.2, -0.3, -0.4])
+    loc = _constant_localiser([0.1, 0.2, -0.3, -0.4], steps=3)
     loc.weights["conv1.w"] = np.random.default_rng(0).normal(size=loc.weights["conv1.w"].shape).astype(np.float32)
     loc.info = {"examples": 7}
     path = save_model(dataclasses.replace(synth_model, localiser=loc), tmp_path / "model")
     back = load_model(path).localiser
-    assert (back.channels, back.hidden, back.window_side, back.grow, back.info) == (
-        loc.channels, loc.hidden, loc.window_side, loc.grow, loc.info)
+    assert (back.channels, back.hidden, back.window_side, back.grow, back.steps, back.info) == (
+        loc.channels, loc.hidden, loc.window_side, loc.grow, 3, loc.info)
     for k, v in loc.weights.items():
         np.testing.assert_array_equal(back.weights[k], v)
     assert load_model(save_model(synth_model, tmp_path / "plain")).localiser is None
@@ -124,6 +139,8 @@ def test_localiser_settings_are_checked():
         TrainConfig(localiser=1)
     with pytest.raises(ValueError, match="'localiser_epochs' field"):
         TrainConfig(localiser_epochs=0)
+    with pytest.raises(ValueError, match="'localiser_steps' field"):
+        TrainConfig(localiser_steps=0)
 
 
 def test_fitting_a_localiser_without_pytorch_says_how_to_install_it(synth_clips, no_torch):
@@ -156,3 +173,18 @@ def test_a_trained_localiser_moves_displaced_boxes_towards_the_hand(synth_clips)
         after.append(box_iou(moved, gt))
     assert len(before) > 20
     assert np.mean(after) > np.mean(before) + 0.05
+
+
+def test_a_model_file_from_before_the_steps_setting_reads_as_one_step(synth_model, tmp_path):
+    import json
+
+    path = save_model(dataclasses.replace(synth_model, localiser=_constant_localiser([0, 0, 0, 0], steps=2)),
+                      tmp_path / "model")
+
+    def drop_steps(arrays):
+        header = json.loads(arrays["header"].tobytes().decode("utf-8"))
+        del header["localiser"]["steps"]
+        arrays["header"] = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
+
+    _rewrite_arrays(path, drop_steps)
+    assert load_model(path).localiser.steps == 1
