@@ -110,8 +110,9 @@ class TrainConfig:
     """Fit a `BoxLocaliser` first (`fit_localiser`; needs PyTorch) and cut every track's window
     at the box it moves the track's to, as the recogniser then reads it. Measured on the 40
     clips with the SVMs (issue 5, five held-out sets): no gain (67.9 % detected with 9.5 false
-    alarms per minute against 66.5 % with 8.4; fewer at strict thresholds), at half the speed;
-    added to the 200-clip CNN (`localiser`'s docstring), 4-6 points more at equal false alarms."""
+    alarms per minute against 66.5 % with 8.4; fewer at strict thresholds; one step), at 60 % of
+    the speed; added to the 200-clip CNN (`localiser`'s docstring), 5-8 points more at equal
+    false alarms."""
     localiser_epochs: int = 8
     """The localiser's training epochs."""
     localiser_steps: int = 2
@@ -353,7 +354,7 @@ class WindowCache:
 
             for module in (cnn, localiser_module):
                 h.update(Path(inspect.getfile(module)).read_bytes())
-            h.update(json.dumps([localiser.grow, localiser.window_side]).encode())
+            h.update(json.dumps([localiser.grow, localiser.window_side, localiser.steps]).encode())
             for name in sorted(localiser.weights):
                 h.update(name.encode() + np.ascontiguousarray(localiser.weights[name]).tobytes())
         return h.hexdigest()

@@ -130,6 +130,7 @@ def test_training_with_a_localiser_cuts_the_tracks_windows_through_it_and_keeps_
     assert not np.array_equal(plain["windows"][tracks], through["windows"][through["tracks"] >= 0])
     cache = WindowCache(tmp_path / "w", log=lambda *a: None)
     assert cache.key(clips[0], config) != cache.key(clips[0], config, loc)
+    assert cache.key(clips[0], config, loc) != cache.key(clips[0], config, dataclasses.replace(loc, steps=2))
     model = train_model(clips, config, progress=False, log=lambda *a: None, localiser=loc)
     assert model.localiser is loc
 
