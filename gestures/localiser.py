@@ -26,7 +26,8 @@ points (tracking IoU 0.62). The 40-clip SVMs cut and read
 through a localiser of the same 40 clips gained nothing (67.9 % / 9.5 against 66.5 % / 8.4 at
 0.5; 40.6 % / 1.08 against 46.9 % / 1.08 at 1.0). A localiser attached to the 40-clip SVMs
 without cutting their training windows through it doubled their false alarms (a script's
-localiser: 68.6 % / 19.9). It costs about a third of the pipeline's speed.
+localiser: 68.6 % / 19.9). Two steps cost the CNN's pipeline about 45 % of its speed (107
+frames/s at 320x240 against 192, `benchmarks/bench_gestures.py`).
 """
 from __future__ import annotations
 
