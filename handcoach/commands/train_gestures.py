@@ -165,18 +165,14 @@ def run(args) -> int:
     localiser = {}
     if args.localiser_for is not None:
         return _localiser_for(args, clips)
-    if args.localiser_epochs is not None:
-        if not args.localiser:
-            raise ValueError("--localiser-epochs is a setting of --localiser.")
-        if args.localiser_epochs < 1:
-            raise ValueError(f"--localiser-epochs must be >= 1. Got {args.localiser_epochs} instead.")
-        localiser["localiser_epochs"] = args.localiser_epochs
-    if args.localiser_steps is not None:
-        if not args.localiser:
-            raise ValueError("--localiser-steps is a setting of --localiser.")
-        if args.localiser_steps < 1:
-            raise ValueError(f"--localiser-steps must be >= 1. Got {args.localiser_steps} instead.")
-        localiser["localiser_steps"] = args.localiser_steps
+    for setting in ("epochs", "steps"):
+        v = getattr(args, f"localiser_{setting}")
+        if v is not None:
+            if not args.localiser:
+                raise ValueError(f"--localiser-{setting} is a setting of --localiser.")
+            if v < 1:
+                raise ValueError(f"--localiser-{setting} must be >= 1. Got {v} instead.")
+            localiser[f"localiser_{setting}"] = v
     if args.classifier == "cnn":
         if lbp:
             raise ValueError("--hog-cell and --ternary are LBP settings; --classifier cnn reads the pixels.")
