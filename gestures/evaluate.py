@@ -22,6 +22,12 @@ hand's colour model learns from the tracks read as gestures, so a real run at an
 tracks a little differently). They show what a stricter or looser threshold trades
 (``report.md``'s table, ``operating.png``).
 
+The same replay at other hold lengths (the decoder's ``k``, `HOLD_FRAMES`; the model's
+``release``): ``hold_points``, a curve each in ``operating.png``. The labels of the frames do not
+depend on ``k``, so these replays are exactly what a run with that ``k`` gives
+(``evaluate-gestures --k``). On the held-out renders of issue 5 a longer hold moved the whole
+curve: fewer false alarms at the same detection rate, for 1-2 frames more latency per 2 of ``k``.
+
 On clips with annotated boxes, the figures at the annotated boxes as well (`annotated_boxes`):
 the classifier reads the window at each frame's annotated box and a decoder of the model's
 settings decodes those labels alone. Against the pipeline on the same clips it splits what is
@@ -45,7 +51,7 @@ from handcoach.gestures.pipeline import GestureRecognizer, make_decoder
 from handcoach.gestures.roi import box_iou
 
 __all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "CNN_OPERATING_THRESHOLDS", "match_segments", "evaluate",
-           "annotated_boxes", "summarise", "by_groups", "operating_points"]
+           "annotated_boxes", "summarise", "by_groups", "operating_points", "HOLD_FRAMES"]
 
 PRE_MARGIN_S = 0.2
 POST_MARGIN_S = 0.3
@@ -54,6 +60,9 @@ OPERATING_THRESHOLDS = (-0.25, 0.0, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0, 1
 """The "none" thresholds of the operating points (the model's own is added)."""
 CNN_OPERATING_THRESHOLDS = (0.0, 2.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 12.0, 14.0)
 """Those of a CNN model (`WindowCNN`: a gesture's logit minus the none logit)."""
+HOLD_FRAMES = (3, 4, 6, 8)
+"""The hold lengths (the decoder's ``k``, frames) of the operating points' other curves (the
+model's own is added)."""
 
 
 def match_segments(segments, events, fps):
@@ -193,15 +202,23 @@ def annotated_boxes(clips, runs) -> dict | None:
     }
 
 
-def operating_points(model, clips, runs, thresholds=None) -> list:
+def operating_points(model, clips, runs, thresholds=None, k=None) -> list:
     """Detection and false alarms at other "none" thresholds: ``model``'s hold decoder replayed
     on the track scores ``runs`` recorded (see the module's docstring). One dict per threshold
     (ascending; the model's own included and marked ``"model": True``); ``thresholds`` None:
-    `OPERATING_THRESHOLDS`, or `CNN_OPERATING_THRESHOLDS` for a CNN model."""
+    `OPERATING_THRESHOLDS`, or `CNN_OPERATING_THRESHOLDS` for a CNN model. ``k``: replay a
+    decoder that holds after ``k`` frames (its other settings the model's; None: the model's
+    ``k``); every dict carries its ``"k"``, and ``"model"`` only at the model's ``k``."""
     if thresholds is None:
         thresholds = CNN_OPERATING_THRESHOLDS if hasattr(model.classifier, "weights_") else OPERATING_THRESHOLDS
 
+    from dataclasses import replace
+
     config = model.config
+    own_k = config.decoder.get("k", 3)
+    k = own_k if k is None else int(k)
+    if k != own_k:
+        config = replace(config, decoder={**config.decoder, "k": k})
     own = float(model.classifier.threshold)
     none = model.classifier.none_label
     steady = bool(config.decoder.get("steady", False))
@@ -219,7 +236,7 @@ def operating_points(model, clips, runs, thresholds=None) -> list:
                     events.append((i, ev))
             replayed.append({"events": events})
         r = summarise(clips, replayed)
-        out.append({"threshold": thr, "model": thr == own,
+        out.append({"threshold": thr, "k": k, "model": thr == own and k == own_k,
                     **{k: r[k] for k in ("mean_detection_rate", "false_alarms_per_minute", "latency_median_s")}})
     return out
 
@@ -396,6 +413,8 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
         "model": {"classifier": model.info.get("classifier", "svm"), "C": model.info.get("C"),
                   "threshold": float(model.classifier.threshold)},
         "operating_points": operating_points(model, clips, runs),
+        "hold_points": [p for k in HOLD_FRAMES if k != model.config.decoder.get("k", 3)
+                        for p in operating_points(model, clips, runs, k=k)],
         "annotated_boxes": annotated_boxes(clips, runs),
     })
     conditions = {}
@@ -417,6 +436,10 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
     log(headline(report))
     log("at other 'none' thresholds (the decoder replayed on the same tracks; report.md, "
         "operating.png): " + ", ".join(_point(p) for p in report["operating_points"]))
+    if report["hold_points"]:
+        log("at other hold lengths k (frames; replayed at the same thresholds, report.md): "
+            + ", ".join(f"k={p['k']}: {_point(p)}" for p in report["hold_points"]
+                        if p["threshold"] == report["model"]["threshold"]))
     for key in by_split:
         for val, r in conditions[key].items():
             rate = r["mean_detection_rate"]
@@ -551,6 +574,24 @@ def _markdown(r) -> str:
             mark = " (the model's)" if p["model"] else ""
             lines.append(f"| {p['threshold']:g}{mark} | {pct(p['mean_detection_rate'])} "
                          f"| {num(p['false_alarms_per_minute'], '{:.2f}')} | {num(p['latency_median_s'])} |")
+        holds = r.get("hold_points") or []
+        if holds:
+            own_k = r["operating_points"][0]["k"]
+            ks = sorted({own_k} | {p["k"] for p in holds})
+            at = {(p["k"], p["threshold"]): p for p in r["operating_points"] + holds}
+            lines += ["", "Mean detection / false alarms per minute at other hold lengths (the decoder's k: "
+                      "frames above the threshold before a hold starts; the same replay, exactly what a run "
+                      "with that k gives):", "",
+                      "| threshold | " + " | ".join(f"k = {k}" + (" (the model's)" if k == own_k else "")
+                                                   for k in ks) + " |",
+                      "|---|" + "---|" * len(ks)]
+            for thr in sorted({t for _, t in at}):
+                cells = []
+                for k in ks:
+                    p = at.get((k, thr))
+                    cells.append("" if p is None else f"{pct(p['mean_detection_rate'])} / "
+                                 f"{num(p['false_alarms_per_minute'], '{:.2f}')}")
+                lines.append(f"| {thr:g} | " + " | ".join(cells) + " |")
         lines += ["", "![operating points](operating.png)"]
     lines += ["", "![confusion](confusion.png)", ""]
     return "\n".join(lines)
@@ -589,13 +630,21 @@ def _operating_png(path, r):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    pts = [p for p in r["operating_points"]
-           if p["mean_detection_rate"] is not None and p["false_alarms_per_minute"] is not None]
+    def usable(points):
+        return [p for p in points
+                if p["mean_detection_rate"] is not None and p["false_alarms_per_minute"] is not None]
+
+    pts = usable(r["operating_points"])
     fig, ax = plt.subplots(figsize=(6, 4.5))
+    holds = r.get("hold_points") or []
+    for i, k in enumerate(sorted({p["k"] for p in holds})):
+        other = usable([p for p in holds if p["k"] == k])
+        ax.plot([p["false_alarms_per_minute"] for p in other], [100 * p["mean_detection_rate"] for p in other],
+                ".--", color=plt.cm.Greys(0.35 + 0.15 * i), lw=0.9, label=f"k = {k}")
     if pts:
         fa = [p["false_alarms_per_minute"] for p in pts]
         det = [100 * p["mean_detection_rate"] for p in pts]
-        ax.plot(fa, det, "o-", color="tab:blue", ms=4)
+        ax.plot(fa, det, "o-", color="tab:blue", ms=4, label=f"k = {pts[0]['k']} (the model's)" if holds else None)
         for p, x, y in zip(pts, fa, det):
             ax.annotate(f"{p['threshold']:g}", (x, y), textcoords="offset points", xytext=(4, -10), fontsize=7)
             if p["model"]:
@@ -607,7 +656,7 @@ def _operating_png(path, r):
     ax.set_ylabel("mean detection rate (%)")
     ax.set_ylim(0, 100)
     ax.set_title("operating points (decoder replayed, same tracks)")
-    if any(p["model"] for p in pts):
+    if any(p["model"] for p in pts) or holds:
         ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)

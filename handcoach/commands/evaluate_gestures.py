@@ -18,15 +18,19 @@ breakdown over the clips' meta fields; and the operating points (DIR/operating.p
 figures had the "none" threshold been another, the hold decoder replayed on the run's track
 scores). Prints the headline figures and the operating points.
 
---threshold runs the model at another "none" threshold (a real run, not a replay), and
---save-model then writes the model with that threshold: a stricter model for a study that
-cannot afford false alarms, chosen from figures you have seen.
+--threshold runs the model at another "none" threshold (a real run, not a replay), --k at
+another hold length (frames above the threshold before a hold starts; report.md's table of hold
+lengths shows what each would trade) and --release with another number of frames that end a
+hold; --save-model then writes the model with them: a stricter model for a study that cannot
+afford false alarms, chosen from figures you have seen (best on clips that are not the ones you
+will report).
 
 example:
   handcoach evaluate-gestures model test_clips --report report
   handcoach evaluate-gestures model test_clips --report report --by meta.subject
   handcoach evaluate-gestures model set1 set2 set3 --report pooled
   handcoach evaluate-gestures model test_clips --report r075 --threshold 0.75 --save-model model_075
+  handcoach evaluate-gestures model val_clips --report rk6 --k 6 --release 6 --save-model model_k6
 """
 
 
@@ -41,9 +45,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--threshold", type=float, metavar="T",
                         help="run at this 'none' threshold instead of the model's (the operating "
                              "points show what it would trade)")
+    parser.add_argument("--k", type=int, metavar="K",
+                        help="run with holds that start after K frames above the threshold instead "
+                             "of the model's k")
+    parser.add_argument("--release", type=int, metavar="R",
+                        help="run with holds that end after R frames without their gesture instead "
+                             "of the model's release")
     parser.add_argument("--save-model", type=Path, metavar="OUT",
-                        help="with --threshold: write the model with that threshold to OUT (a new "
-                             "file; MODEL is left as it is)")
+                        help="with --threshold, --k or --release: write the model with them to OUT "
+                             "(a new file; MODEL is left as it is)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -51,9 +61,16 @@ def run(args) -> int:
     from handcoach.datasets import list_clips
     from handcoach.gestures import evaluate, load_model, save_model
 
+    from dataclasses import replace
+
+    decoder = {name: getattr(args, name) for name in ("k", "release") if getattr(args, name) is not None}
+    for name, v in decoder.items():
+        if v < 1:
+            raise ValueError(f"--{name} must be a whole number of frames >= 1. Got {v} instead.")
     if args.save_model is not None:
-        if args.threshold is None:
-            raise ValueError("--save-model writes the model at the --threshold evaluated; give --threshold T.")
+        if args.threshold is None and not decoder:
+            raise ValueError("--save-model writes the model with the settings evaluated; give --threshold T, "
+                             "--k K or --release R.")
         if args.save_model.resolve() == args.model.resolve():
             raise ValueError(f"--save-model {args.save_model}: is MODEL itself; give a new file, MODEL is kept.")
         if args.save_model.is_dir():
@@ -69,10 +86,19 @@ def run(args) -> int:
         model.info = {**model.info, "threshold_set": {"threshold": float(args.threshold), "was": own,
                                                       "by": "evaluate-gestures --threshold",
                                                       "evaluated_on": [str(f) for f in folders]}}
+    if decoder:
+        was = {name: model.config.decoder.get(name, 3) for name in decoder}
+        print("running with the hold decoder's " + ", ".join(f"{n} = {v} (the model's: {was[n]})"
+                                                              for n, v in decoder.items()))
+        model.config = replace(model.config, decoder={**model.config.decoder, **decoder})
+        model.info = {**model.info, "decoder_set": {**decoder, "was": was, "by": "evaluate-gestures",
+                                                    "evaluated_on": [str(f) for f in folders]}}
     clips = [c for folder in folders for c in list_clips(folder)]
     evaluate(model, clips, args.report, progress=not args.quiet, by=args.by)
     print(f"wrote {args.report}/report.md")
     if args.save_model is not None:
         save_model(model, args.save_model)
-        print(f"wrote {args.save_model} (the model at threshold {args.threshold:g})")
+        what = ([f"threshold {args.threshold:g}"] if args.threshold is not None else []) + \
+            [f"{n} {v}" for n, v in decoder.items()]
+        print(f"wrote {args.save_model} (the model with {', '.join(what)})")
     return 0

@@ -91,6 +91,33 @@ def test_evaluating_at_another_threshold_can_save_that_model_and_keeps_the_origi
     assert not np_coef.any()  # only the threshold changed
 
 
+def test_evaluate_gestures_k_and_release_run_and_save_another_hold_decoder(synth_clips, synth_model,
+                                                                           tmp_path, capsys):
+    from handcoach.gestures import load_model, save_model
+
+    model = save_model(synth_model, tmp_path / "model")
+    before = model.read_bytes()
+    out = tmp_path / "model_k6"
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r"),
+                 "--k", "6", "--release", "5", "--save-model", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    assert "k = 6 (the model's: 4)" in printed and "release = 5 (the model's: 3)" in printed
+    assert f"wrote {out} (the model with k 6, release 5)" in printed
+    k6 = load_model(out)
+    assert k6.config.decoder == {**synth_model.config.decoder, "k": 6, "release": 5}
+    assert k6.info["decoder_set"]["was"] == {"k": 4, "release": 3}
+    assert k6.classifier.threshold == synth_model.classifier.threshold
+    assert model.read_bytes() == before
+    r = json.loads((tmp_path / "r" / "report.json").read_text())
+    assert {p["k"] for p in r["operating_points"]} == {6}
+    assert 4 in {p["k"] for p in r["hold_points"]}  # the model's old k is one of the other curves
+    for bad in (["--k", "0"], ["--release", "-2"]):
+        assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r2")]
+                    + bad) == 2
+        assert f"{bad[0]} must be a whole number of frames >= 1. Got {bad[1]}" in capsys.readouterr().err
+    assert not (tmp_path / "r2").exists()
+
+
 def test_save_model_needs_a_threshold_and_a_new_file(synth_clips, synth_model, tmp_path, capsys):
     from handcoach.gestures import save_model
 

@@ -87,6 +87,30 @@ def test_the_operating_point_at_the_models_threshold_is_the_run_itself(synth_cli
     assert "Operating points" in (tmp_path / "r" / "report.md").read_text()
 
 
+def test_the_hold_points_at_another_k_are_what_a_run_with_that_k_gives(synth_clips, synth_model, tmp_path):
+    import dataclasses
+
+    from handcoach.gestures.evaluate import HOLD_FRAMES
+
+    quiet = dict(progress=False, log=lambda *a: None)
+    clips = list_clips(synth_clips)
+    report = evaluate(synth_model, clips, tmp_path / "r", **quiet)
+    own_k = synth_model.config.decoder["k"]
+    assert {p["k"] for p in report["hold_points"]} == set(HOLD_FRAMES) - {own_k}
+    assert not any(p["model"] for p in report["hold_points"])
+    k8 = dataclasses.replace(synth_model, config=dataclasses.replace(
+        synth_model.config, decoder={**synth_model.config.decoder, "k": 8}))
+    run8 = evaluate(k8, clips, tmp_path / "r8", **quiet)
+    thr = float(synth_model.classifier.threshold)
+    replayed = [p for p in report["hold_points"] if p["k"] == 8 and p["threshold"] == thr][0]
+    for key in ("mean_detection_rate", "false_alarms_per_minute", "latency_median_s"):
+        assert replayed[key] == run8[key]
+    assert run8["latency_median_s"] > report["latency_median_s"]  # k matters: holds start later
+    back = [p for p in run8["hold_points"] if p["k"] == own_k and p["threshold"] == thr][0]
+    assert back["mean_detection_rate"] == report["mean_detection_rate"]
+    assert "at other hold lengths" in (tmp_path / "r" / "report.md").read_text()
+
+
 def test_a_threshold_above_every_score_holds_nothing(synth_clips, synth_model):
     from handcoach.gestures import GestureRecognizer
     from handcoach.gestures.evaluate import _clip_run, operating_points
