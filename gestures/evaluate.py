@@ -25,8 +25,11 @@ tracks a little differently). They show what a stricter or looser threshold trad
 The same replay at other hold lengths (the decoder's ``k``, `HOLD_FRAMES`; the model's
 ``release``): ``hold_points``, a curve each in ``operating.png``. The labels of the frames do not
 depend on ``k``, so these replays are exactly what a run with that ``k`` gives
-(``evaluate-gestures --k``). On the held-out renders of issue 5 a longer hold moved the whole
-curve: fewer false alarms at the same detection rate, for 1-2 frames more latency per 2 of ``k``.
+(``evaluate-gestures --k``). On the held-out renders of issue 5 (five sets, 245 segments) a
+longer hold was the better way to be strict: the 40-clip SVMs at k = 8 and threshold 0.75
+detected 49.3 % with 0.63 false alarms per minute, at k = 4 and 1.25 30.4 % with as many; the
+200-clip CNN with its localiser 73.8 % with 0.45 at k = 8 and 9 against 63.1 % with 0.72 at k =
+4 and 14 — for 2 frames more latency per 2 of ``k`` (median 0.10, 0.16, 0.23 s at k = 4, 6, 8).
 
 On clips with annotated boxes, the figures at the annotated boxes as well (`annotated_boxes`):
 the classifier reads the window at each frame's annotated box and a decoder of the model's
