@@ -440,9 +440,11 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
     log("at other 'none' thresholds (the decoder replayed on the same tracks; report.md, "
         "operating.png): " + ", ".join(_point(p) for p in report["operating_points"]))
     if report["hold_points"]:
-        log("at other hold lengths k (frames; replayed at the same thresholds, report.md): "
-            + ", ".join(f"k={p['k']}: {_point(p)}" for p in report["hold_points"]
-                        if p["threshold"] == report["model"]["threshold"]))
+        thr = report["model"]["threshold"]
+        log(f"at other hold lengths k (frames above the threshold, the model's {thr:g}; replayed, "
+            f"report.md has every threshold): "
+            + ", ".join(f"k = {p['k']}: {_point(p).split(' ', 1)[1]}" for p in report["hold_points"]
+                        if p["threshold"] == thr))
     for key in by_split:
         for val, r in conditions[key].items():
             rate = r["mean_detection_rate"]
