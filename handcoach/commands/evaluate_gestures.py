@@ -16,7 +16,8 @@ runs 0.2 s before to 0.3 s after it), false alarms per minute (clips without seg
 latency median and p90, frame-level confusion, ROI/tracking IoU, frames per second, and a
 breakdown over the clips' meta fields; and the operating points (DIR/operating.png: the
 figures had the "none" threshold been another, the hold decoder replayed on the run's track
-scores). Prints the headline figures and the operating points.
+scores), at other hold lengths too (the decoder's k: 3, 4, 6, 8 frames). Prints the headline
+figures and the operating points.
 
 --threshold runs the model at another "none" threshold (a real run, not a replay), --k at
 another hold length (frames above the threshold before a hold starts; report.md's table of hold
@@ -58,10 +59,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
+    from dataclasses import replace
+
     from handcoach.datasets import list_clips
     from handcoach.gestures import evaluate, load_model, save_model
-
-    from dataclasses import replace
 
     decoder = {name: getattr(args, name) for name in ("k", "release") if getattr(args, name) is not None}
     for name, v in decoder.items():
