@@ -71,16 +71,25 @@ def test_a_negative_hog_cell_is_a_one_line_error(synth_clips, tmp_path, capsys):
     assert not (tmp_path / "m").exists()
 
 
-def test_evaluating_at_another_threshold_can_save_that_model_and_keeps_the_original(synth_clips, synth_model,
-                                                                                    tmp_path, capsys):
-    from handcoach.gestures import load_model, save_model
+def _evaluate_and_save(synth_model, synth_clips, tmp_path, capsys, *options):
+    """Save ``synth_model``, run evaluate-gestures on it with ``options`` and ``--save-model``:
+    (MODEL's path, its bytes before, the saved model's path, what was printed)."""
+    from handcoach.gestures import save_model
 
     model = save_model(synth_model, tmp_path / "model")
     before = model.read_bytes()
-    out = tmp_path / "model_strict"
+    out = tmp_path / "model_saved"
     assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r"),
-                 "--threshold", "1.25", "--save-model", str(out), "--quiet"]) == 0
-    printed = capsys.readouterr().out
+                 *options, "--save-model", str(out), "--quiet"]) == 0
+    return model, before, out, capsys.readouterr().out
+
+
+def test_evaluating_at_another_threshold_can_save_that_model_and_keeps_the_original(synth_clips, synth_model,
+                                                                                    tmp_path, capsys):
+    from handcoach.gestures import load_model
+
+    model, before, out, printed = _evaluate_and_save(synth_model, synth_clips, tmp_path, capsys,
+                                                     "--threshold", "1.25")
     assert "running at the 'none' threshold 1.25" in printed and f"wrote {out}" in printed
     strict = load_model(out)
     assert strict.classifier.threshold == 1.25
@@ -93,14 +102,10 @@ def test_evaluating_at_another_threshold_can_save_that_model_and_keeps_the_origi
 
 def test_evaluate_gestures_k_and_release_run_and_save_another_hold_decoder(synth_clips, synth_model,
                                                                            tmp_path, capsys):
-    from handcoach.gestures import load_model, save_model
+    from handcoach.gestures import load_model
 
-    model = save_model(synth_model, tmp_path / "model")
-    before = model.read_bytes()
-    out = tmp_path / "model_k6"
-    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r"),
-                 "--k", "6", "--release", "5", "--save-model", str(out), "--quiet"]) == 0
-    printed = capsys.readouterr().out
+    model, before, out, printed = _evaluate_and_save(synth_model, synth_clips, tmp_path, capsys,
+                                                     "--k", "6", "--release", "5")
     assert "k = 6 (the model's: 4)" in printed and "release = 5 (the model's: 3)" in printed
     assert f"wrote {out} (the model with k 6, release 5)" in printed
     k6 = load_model(out)
