@@ -122,10 +122,10 @@ class GestureStream:
     Examples
     --------
     >>> stream = GestureStream(seed=3)
-    >>> stream.show("positive", start_t=1.0, duration=1.5)
+    >>> hold = stream.show("positive", start_t=1.0, duration=1.5)
     >>> image = stream.frame(1.7)             # (240, 320, 3) uint8 BGR
-    >>> out = stream.render(1.7); out.gesture, out.box
-    ('positive', (...))
+    >>> out = stream.render(1.7); out.gesture, len(out.box)   # the hand's box, (x, y, w, h)
+    ('positive', 4)
     """
 
     def __init__(self, seed: int = 0, size: tuple[int, int] = (320, 240), fps: float = 30.0,

@@ -88,7 +88,8 @@ def match_segments(segments, events, fps):
     --------
     >>> from types import SimpleNamespace as S
     >>> segs = [S(start=30, end=60, gesture="reward")]
-    >>> match_segments(segs, [(0.9, "reward"), (1.5, "reward"), (3.0, "neutral")], fps=30)
+    >>> lats, fas = match_segments(segs, [(0.9, "reward"), (1.5, "reward"), (3.0, "neutral")], fps=30)
+    >>> [round(v, 3) for v in lats], fas
     ([-0.1], [2])
     """
     evs = [(e.t, e.gesture) if hasattr(e, "gesture") else (float(e[0]), str(e[1])) for e in events]
