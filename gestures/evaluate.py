@@ -9,6 +9,9 @@ The metrics are DESIGN.md's "Detection rate" section, exactly:
 - per-gesture detection rate = detected / segments; the headline is their mean over gestures;
 - false alarms = events that match no segment of the same gesture, per minute of video (clips
   without segments count);
+- false alarms by where they fall (`false_alarm_kind`): while another gesture is held
+  (a confusion), within a second before or after a segment of their own gesture (early, late),
+  between segments, or on clips without gestures;
 - latency = emission time - segment start, median and 90th percentile;
 - frame-level confusion over the five gestures and none (the classifier's label on each frame,
   "none" where nothing is tracked); ROI and tracking IoU on frames with annotated boxes;
@@ -54,7 +57,8 @@ from handcoach.gestures.pipeline import GestureRecognizer, make_decoder
 from handcoach.gestures.roi import box_iou
 
 __all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "CNN_OPERATING_THRESHOLDS", "match_segments", "evaluate",
-           "annotated_boxes", "summarise", "by_groups", "operating_points", "HOLD_FRAMES"]
+           "annotated_boxes", "summarise", "by_groups", "operating_points", "HOLD_FRAMES",
+           "FALSE_ALARM_KINDS", "false_alarm_kind"]
 
 PRE_MARGIN_S = 0.2
 POST_MARGIN_S = 0.3
@@ -125,6 +129,37 @@ def match_segments(segments, events, fps):
         if not any(seg.gesture == g and lo <= t <= hi for seg, (lo, hi) in zip(segments, windows))
     ]
     return latencies, false_alarms
+
+
+FALSE_ALARM_KINDS = ("confusion", "early", "late", "between", "no_hand")
+"""Where a false alarm falls (`false_alarm_kind`)."""
+NEAR_S = 1.0
+"""How near (seconds) a segment of the event's gesture must be for an "early" or "late" alarm."""
+
+
+def false_alarm_kind(t, gesture, segments, fps) -> str:
+    """Where a false alarm at time ``t`` (seconds) falls, one of `FALSE_ALARM_KINDS`:
+    ``"no_hand"`` on a clip without segments; ``"confusion"`` while another gesture's segment
+    is held; ``"early"`` / ``"late"`` within `NEAR_S` before the start / after the end of a
+    segment of its own gesture (outside the -0.2 / +0.3 s margins); else ``"between"`` (the
+    hand between poses, or away).
+
+    >>> from types import SimpleNamespace as S
+    >>> segs = [S(start=30, end=60, gesture="reward"), S(start=75, end=120, gesture="neutral")]
+    >>> [false_alarm_kind(t, g, segs, 30) for t, g in
+    ...  [(1.5, "positive"), (0.5, "reward"), (2.4, "reward"), (2.2, "punishment"), (5.0, "reward")]]
+    ['confusion', 'early', 'late', 'between', 'between']
+    """
+    if not segments:
+        return "no_hand"
+    if any(seg.start / fps <= t < seg.end / fps for seg in segments):
+        return "confusion"
+    own = [seg for seg in segments if seg.gesture == gesture]
+    if any(0.0 < seg.start / fps - t <= NEAR_S for seg in own):
+        return "early"
+    if any(0.0 <= t - seg.end / fps <= NEAR_S for seg in own):
+        return "late"
+    return "between"
 
 
 def _clip_run(recognizer, clip):
@@ -304,10 +339,14 @@ def summarise(clips, runs, names=None):
     per_gesture = {g: [0, 0] for g in GESTURES}
     latencies = []
     n_false = 0
+    kinds = dict.fromkeys(FALSE_ALARM_KINDS, 0)
     minutes = 0.0
     for clip, run in zip(clips, runs):
         segs = clip.annotation.segments if clip.annotation else ()
-        lats, fas = match_segments(segs, [ev for _, ev in run["events"]], clip.fps)
+        evs = [ev for _, ev in run["events"]]
+        lats, fas = match_segments(segs, evs, clip.fps)
+        for j in fas:
+            kinds[false_alarm_kind(evs[j].t, evs[j].gesture, segs, clip.fps)] += 1
         for seg, lat in zip(segs, lats):
             per_gesture.setdefault(seg.gesture, [0, 0])
             per_gesture[seg.gesture][1] += 1
@@ -328,6 +367,7 @@ def summarise(clips, runs, names=None):
         "segments_per_gesture": {g: n for g, (_, n) in per_gesture.items()},
         "false_alarms": n_false,
         "false_alarms_per_minute": n_false / minutes if minutes > 0 else None,
+        "false_alarm_kinds": kinds,
         "latency_median_s": float(np.median(latencies)) if latencies else None,
         "latency_p90_s": float(np.percentile(latencies, 90)) if latencies else None,
     }
@@ -488,7 +528,7 @@ def headline(report) -> str:
         f"mean detection rate {pct(report['mean_detection_rate'])} over {report['segments']} segments "
         f"in {report['clips']} clips ({per})\n"
         f"false alarms {num(report['false_alarms_per_minute'])}/min ({report['false_alarms']} in "
-        f"{report['minutes']:.1f} min)   latency median {num(report['latency_median_s'])} s, "
+        f"{report['minutes']:.1f} min{_kinds_short(report.get('false_alarm_kinds'))})   latency median {num(report['latency_median_s'])} s, "
         f"p90 {num(report['latency_p90_s'])} s\n"
         f"frame accuracy {pct(report['frame_accuracy'])}   ROI IoU {num(report['roi_iou_mean'])}   "
         f"tracking IoU {num(report['track_iou_mean'])}   {num(report['fps'], '{:.0f}')} frames/s"
@@ -541,7 +581,8 @@ def _markdown(r) -> str:
         lines.append(f"| {g} | {r['segments_per_gesture'].get(g, 0)} | {pct(rate)} |")
     lines += [f"| **mean** | {r['segments']} | **{pct(r['mean_detection_rate'])}** |", "",
               f"- false alarms: {r['false_alarms']} in {r['minutes']:.2f} min = "
-              f"{num(r['false_alarms_per_minute'], '{:.2f}')} per minute",
+              f"{num(r['false_alarms_per_minute'], '{:.2f}')} per minute"
+              + _kinds_text(r.get("false_alarm_kinds")),
               f"- latency from segment start: median {num(r['latency_median_s'])} s, "
               f"90th percentile {num(r['latency_p90_s'])} s",
               f"- frame-level accuracy {pct(r['frame_accuracy'])}; ROI IoU {num(r['roi_iou_mean'])}, "
@@ -601,6 +642,22 @@ def _markdown(r) -> str:
         lines += ["", "![operating points](operating.png)"]
     lines += ["", "![confusion](confusion.png)", ""]
     return "\n".join(lines)
+
+
+def _kinds_short(kinds) -> str:
+    """The headline's words for `summarise`'s ``false_alarm_kinds``."""
+    if not kinds or not sum(kinds.values()):
+        return ""
+    return ": " + ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in kinds.items() if n)
+
+
+def _kinds_text(kinds) -> str:
+    """``report.md``'s words for `summarise`'s ``false_alarm_kinds``."""
+    if not kinds or not sum(kinds.values()):
+        return ""
+    words = {"confusion": "while another gesture was held", "early": "before their own gesture's segment",
+             "late": "after it", "between": "between segments", "no_hand": "on clips without gestures"}
+    return " (" + ", ".join(f"{n} {words[k]}" for k, n in kinds.items() if n) + f"; {NEAR_S:g} s counts as before or after)"
 
 
 def _confusion_png(path, r):

@@ -6,6 +6,7 @@ import pytest
 
 from handcoach.datasets import list_clips
 from handcoach.gestures import evaluate, match_segments
+from handcoach.gestures.evaluate import false_alarm_kind, summarise
 
 
 def seg(start, end, gesture):
@@ -58,6 +59,30 @@ def test_events_with_no_segment_are_false_alarms():
     assert lat == [] and fa == [0, 1]
 
 
+def test_each_false_alarm_is_told_by_where_it_falls():
+    segs = [seg(10, 20, "reward"), seg(35, 45, "neutral")]
+    kind = lambda t, g: false_alarm_kind(t, g, segs, FPS)  # noqa: E731
+    assert kind(1.5, "positive") == "confusion"   # while the reward is held
+    assert kind(0.5, "reward") == "early"         # before the reward's -0.2 s margin
+    assert kind(2.3, "positive") == "between"     # in the gap, no segment of its own near
+    assert kind(2.8, "reward") == "late"          # after the reward's +0.3 s margin, within 1 s
+    assert kind(3.5, "reward") == "confusion"     # while the neutral is held
+    assert kind(5.1, "reward") == "between"       # more than 1 s after the reward
+    assert false_alarm_kind(1.0, "reward", [], FPS) == "no_hand"
+
+
+def test_summarise_counts_the_false_alarms_by_kind():
+    clips = [S(annotation=S(segments=[seg(10, 20, "reward")]), fps=FPS, n_frames=60),
+             S(annotation=None, fps=FPS, n_frames=60)]
+    ev = lambda t, g: (0, S(t=t, gesture=g))  # noqa: E731
+    runs = [{"events": [ev(0.5, "reward"), ev(1.2, "reward"), ev(1.5, "negative"), ev(4.0, "positive")]},
+            {"events": [ev(2.0, "neutral")]}]
+    r = summarise(clips, runs)
+    assert r["false_alarms"] == 4
+    assert r["false_alarm_kinds"] == {"confusion": 1, "early": 1, "late": 0, "between": 1, "no_hand": 1}
+    assert sum(r["false_alarm_kinds"].values()) == r["false_alarms"]
+
+
 def test_evaluate_writes_every_report_file_with_the_metrics(synth_clips, synth_model, tmp_path):
     clips = list_clips(synth_clips)
     report = evaluate(synth_model, clips, tmp_path / "r", progress=False, log=lambda *a: None)
@@ -74,6 +99,7 @@ def test_evaluate_writes_every_report_file_with_the_metrics(synth_clips, synth_m
     assert "skin" in stored["conditions"]
     assert stored["roi_iou_mean"] > 0.5 and stored["fps"] > 0
     assert "mean detection rate" in (out / "report.md").read_text()
+    assert sum(stored["false_alarm_kinds"].values()) == stored["false_alarms"]
 
 
 def test_the_operating_point_at_the_models_threshold_is_the_run_itself(synth_clips, synth_model, tmp_path):
