@@ -15,9 +15,10 @@ DIR/report.md and DIR/confusion.png: mean and per-gesture detection rate (a segm
 runs 0.2 s before to 0.3 s after it), false alarms per minute (clips without segments count)
 and where they fall (while another gesture is held, early or late for their own, between
 segments, on clips without gestures), latency median and p90, frame-level confusion,
-ROI/tracking IoU, frames per second, and a breakdown over the clips' meta fields; and the operating points (DIR/operating.png: the
-figures had the "none" threshold been another, the hold decoder replayed on the run's track
-scores), at other hold lengths too (the decoder's k: 3, 4, 6, 8 frames). Prints the headline
+ROI/tracking IoU, frames per second, and a breakdown over the clips' meta fields; and the
+operating points (DIR/operating.png: the figures had the "none" threshold been another, the
+hold decoder replayed on the run's track scores), at other hold lengths too (the decoder's k:
+3, 4, 6, 8 frames). Prints the headline
 figures and the operating points.
 
 --threshold runs the model at another "none" threshold (a real run, not a replay), --k at
