@@ -18,8 +18,7 @@ segments, on clips without gestures), latency median and p90, frame-level confus
 ROI/tracking IoU, frames per second, and a breakdown over the clips' meta fields; and the
 operating points (DIR/operating.png: the figures had the "none" threshold been another, the
 hold decoder replayed on the run's track scores), at other hold lengths too (the decoder's k:
-3, 4, 6, 8 frames). Prints the headline
-figures and the operating points.
+3, 4, 6, 8 frames). Prints the headline figures and the operating points.
 
 --threshold runs the model at another "none" threshold (a real run, not a replay), --k at
 another hold length (frames above the threshold before a hold starts; report.md's table of hold
