@@ -9,7 +9,9 @@ about the tracked box — the box grown by `BoxLocaliser.grow` about its centre,
 window is (`HandFinder.window`, all the square's moving pixels) — and regresses where the hand
 box is relative to it (`box_targets`): its centre's offset and the log of its width and height,
 in units of the tracked box's longer side. The recogniser then reads the track at the moved box
-(`BoxLocaliser.refine`); the Kalman filter still follows its own box.
+(`BoxLocaliser.refine`); the Kalman filter follows its own box, or with `BoxLocaliser.feedback`
+(``evaluate-gestures --localiser-feedback``) takes the moved box as a second measurement of
+the frame, so that the next frame's track starts nearer the hand.
 
 The network is `cnn`'s (three convolutions with max pooling, two dense layers; four outputs in
 place of the classes), trained with PyTorch on the tracker's boxes near the hand and boxes
@@ -84,6 +86,10 @@ class BoxLocaliser:
     """Times the box is moved: each step looks again about the box the last one gave (two
     steps: 81.3 % detected with 4.2 false alarms per minute, one: 78.4 % with 4.3; the 200-clip
     CNN, issue 5)."""
+    feedback: bool = False
+    """Fuse the moved box into the track's Kalman filter as a second measurement, so that the
+    track follows the hand the localiser finds rather than the moving blob alone
+    (``evaluate-gestures --localiser-feedback``; see the module's docstring)."""
     info: dict = field(default_factory=dict)
     """What training measured (examples, epochs, losses); JSON-ready."""
 
@@ -101,7 +107,8 @@ class BoxLocaliser:
     def refine(self, finder, tracks) -> list:
         """``[(track_id, box, window)]`` of a `HandFinder`'s last frame with every box moved to
         where the localiser puts the hand, and its window cut there (the track's own where a
-        window cannot be cut)."""
+        window cannot be cut); with `feedback` each moved box is fused into its track's Kalman
+        filter too."""
         boxes = [box for _, box, _ in tracks]
         for _ in range(self.steps):
             ctx = [finder.window(context_box(box, self.grow), restrict=False) for box in boxes]
@@ -115,6 +122,8 @@ class BoxLocaliser:
             win = finder.window(box) if box is not tracks[k][1] else None
             if win is not None:
                 out[k] = (tracks[k][0], box, win)
+                if self.feedback:
+                    finder.correct(tracks[k][0], box)
         return out
 
 

@@ -109,7 +109,7 @@ def save_model(model: GestureModel, path) -> Path:
     if loc is not None:
         header["localiser"] = {"channels": [int(c) for c in loc.channels], "hidden": int(loc.hidden),
                                "window_side": int(loc.window_side), "grow": float(loc.grow), "steps": int(loc.steps),
-                               "info": loc.info}
+                               "feedback": bool(loc.feedback), "info": loc.info}
     arrays = {
         "header": np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8),
         **weights,
@@ -195,7 +195,10 @@ def _load_localiser(path, header, arrays):
         loc = BoxLocaliser(weights={}, channels=tuple(int(c) for c in lp["channels"]), hidden=int(lp["hidden"]),
                            window_side=int(lp["window_side"]), grow=float(lp["grow"]),
                            steps=int(lp.get("steps", 1)),  # files from before the setting: one step
+                           feedback=lp.get("feedback", False),  # and no feedback
                            info=dict(lp.get("info", {})))
+        if not isinstance(loc.feedback, bool):
+            raise ValueError(f"'feedback' must be true or false; got {loc.feedback!r}")
         if (len(loc.channels) != 3 or min(loc.channels + (loc.hidden, loc.window_side, loc.steps)) < 1
                 or not loc.grow > 0):
             raise ValueError(f"settings {lp!r} out of range")

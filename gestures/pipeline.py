@@ -341,6 +341,14 @@ class HandFinder:
         x, y, w, h = box
         return (x - margin * w / 2, y - margin * h / 2, w * (1 + margin), h * (1 + margin))
 
+    def correct(self, track_id, box) -> None:
+        """Fuse ``box`` (frame pixels, this frame) into the Kalman filter of the track
+        ``track_id`` as a second measurement (`HandTracker.correct`); no such track: nothing."""
+        for tr in self.tracks:
+            if tr.track_id == track_id:
+                tr.correct(tuple(float(v) * self._scale for v in box))
+                return
+
     def _to_frame(self, box):
         if box is None:
             return None

@@ -151,3 +151,12 @@ class HandTracker:
         self.missed = 0
         self.hits += 1
         return self.box
+
+    def correct(self, box) -> None:
+        """Fuse one more measurement ``box`` ``(x, y, w, h)`` of this frame (no time step): a
+        box that is known to be better than the ROI's, such as the localiser's. Nothing
+        without a track."""
+        if self._kf is None:
+            return
+        x, y, w, h = (float(v) for v in box)
+        self._kf.update(np.array([[x + w / 2], [y + h / 2], [w], [h]], dtype=float))

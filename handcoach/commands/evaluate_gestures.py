@@ -22,10 +22,11 @@ hold decoder replayed on the run's track scores), at other hold lengths too (the
 
 --threshold runs the model at another "none" threshold (a real run, not a replay), --k at
 another hold length (frames above the threshold before a hold starts; report.md's table of hold
-lengths shows what each would trade) and --release with another number of frames that end a
-hold; --save-model then writes the model with them: a stricter model for a study that cannot
-afford false alarms, chosen from figures you have seen (best on clips that are not the ones you
-will report).
+lengths shows what each would trade), --release with another number of frames that end a hold
+and --localiser-feedback (a model with a box localiser) with each moved box fused into its
+track's Kalman filter; --save-model then writes the model with them: a stricter model for a
+study that cannot afford false alarms, chosen from figures you have seen (best on clips that
+are not the ones you will report).
 
 example:
   handcoach evaluate-gestures model test_clips --report report
@@ -53,9 +54,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--release", type=int, metavar="R",
                         help="run with holds that end after R frames without their gesture instead "
                              "of the model's release")
+    parser.add_argument("--localiser-feedback", action="store_true",
+                        help="a model with a box localiser: fuse each moved box into its track's "
+                             "Kalman filter too (the track follows the hand the localiser finds)")
     parser.add_argument("--save-model", type=Path, metavar="OUT",
-                        help="with --threshold, --k or --release: write the model with them to OUT "
-                             "(a new file; MODEL is left as it is)")
+                        help="with --threshold, --k, --release or --localiser-feedback: write the "
+                             "model with them to OUT (a new file; MODEL is left as it is)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -70,9 +74,9 @@ def run(args) -> int:
         if v < 1:
             raise ValueError(f"--{name} must be a whole number of frames >= 1. Got {v} instead.")
     if args.save_model is not None:
-        if args.threshold is None and not decoder:
+        if args.threshold is None and not decoder and not args.localiser_feedback:
             raise ValueError("--save-model writes the model with the settings evaluated; give --threshold T, "
-                             "--k K or --release R.")
+                             "--k K, --release R or --localiser-feedback.")
         if args.save_model.resolve() == args.model.resolve():
             raise ValueError(f"--save-model {args.save_model}: is MODEL itself; give a new file, MODEL is kept.")
         if args.save_model.is_dir():
@@ -81,6 +85,12 @@ def run(args) -> int:
         raise ValueError(f"--threshold must be a finite number. Got {args.threshold} instead.")
     folders = list(dict.fromkeys(args.clips))  # a folder given twice counts once
     model = load_model(args.model)
+    if args.localiser_feedback:
+        if getattr(model, "localiser", None) is None:
+            raise ValueError(f"--localiser-feedback: {args.model} has no box localiser (train-gestures "
+                             f"--localiser or --localiser-for adds one).")
+        print("running with the localiser's boxes fused into the tracks' Kalman filters")
+        model.localiser.feedback = True
     if args.threshold is not None:
         own = float(model.classifier.threshold)
         print(f"running at the 'none' threshold {args.threshold:g} (the model's: {own:g})")
@@ -101,6 +111,7 @@ def run(args) -> int:
     if args.save_model is not None:
         save_model(model, args.save_model)
         what = ([f"threshold {args.threshold:g}"] if args.threshold is not None else []) + \
-            [f"{n} {v}" for n, v in decoder.items()]
+            [f"{n} {v}" for n, v in decoder.items()] + \
+            (["the localiser's boxes fed back"] if args.localiser_feedback else [])
         print(f"wrote {args.save_model} (the model with {', '.join(what)})")
     return 0

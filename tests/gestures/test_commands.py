@@ -123,6 +123,29 @@ def test_evaluate_gestures_k_and_release_run_and_save_another_hold_decoder(synth
     assert not (tmp_path / "r2").exists()
 
 
+def test_evaluate_gestures_localiser_feedback_runs_and_saves_it_and_needs_a_localiser(synth_clips, synth_model,
+                                                                                     tmp_path, capsys):
+    import dataclasses
+
+    from handcoach.gestures import load_model
+    from test_localiser import _constant_localiser
+
+    with_loc = dataclasses.replace(synth_model, localiser=_constant_localiser([0.1, 0.0, 0.0, 0.0]))
+    model, before, out, printed = _evaluate_and_save(with_loc, synth_clips, tmp_path, capsys,
+                                                     "--localiser-feedback")
+    assert "fused into the tracks' Kalman filters" in printed and "the localiser's boxes fed back" in printed
+    assert load_model(out).localiser.feedback is True and load_model(model).localiser.feedback is False
+    assert model.read_bytes() == before
+    plain = tmp_path / "plain"
+    from handcoach.gestures import save_model
+
+    save_model(synth_model, plain)
+    assert main(["evaluate-gestures", str(plain), str(synth_clips), "--report", str(tmp_path / "r2"),
+                 "--localiser-feedback"]) == 2
+    assert f"--localiser-feedback: {plain} has no box localiser" in capsys.readouterr().err
+    assert not (tmp_path / "r2").exists()
+
+
 def test_save_model_needs_a_threshold_and_a_new_file(synth_clips, synth_model, tmp_path, capsys):
     from handcoach.gestures import save_model
 

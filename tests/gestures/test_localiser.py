@@ -14,10 +14,11 @@ from handcoach.gestures.roi import box_iou
 from test_model_io import _rewrite_arrays
 
 
-def _constant_localiser(target, side=48, channels=(4, 4, 8), hidden=8, steps=1):
+def _constant_localiser(target, side=48, channels=(4, 4, 8), hidden=8, steps=1, feedback=False):
     """A localiser whose network outputs ``target`` whatever it sees (all weights zero but the
     output bias)."""
-    loc = BoxLocaliser(weights={}, channels=channels, hidden=hidden, window_side=side, steps=steps)
+    loc = BoxLocaliser(weights={}, channels=channels, hidden=hidden, window_side=side, steps=steps,
+                       feedback=feedback)
     loc.weights = {k: np.zeros(s, np.float32) for k, s in loc.shapes().items()}
     loc.weights["out.b"] = np.asarray(target, np.float32)
     return loc
@@ -189,3 +190,54 @@ def test_a_model_file_from_before_the_steps_setting_reads_as_one_step(synth_mode
 
     _rewrite_arrays(path, drop_steps)
     assert load_model(path).localiser.steps == 1
+
+
+def test_with_feedback_each_track_follows_the_box_the_localiser_gives(synth_clips):
+    clip = next(c for c in list_clips(synth_clips) if c.annotation.segments)
+    target = [0.3, 0.0, np.log(0.6), np.log(0.6)]
+    finders = {fb: HandFinder() for fb in (False, True)}
+    locs = {fb: _constant_localiser(target, feedback=fb) for fb in (False, True)}
+    closer = compared = 0
+    for i, t, frame in clip.frames():
+        for fb, finder in finders.items():
+            obs = finder(frame, t)
+            state = lambda: {tr.track_id: finder._to_frame(tr.box) for tr in finder.tracks  # noqa: E731
+                             if tr.box is not None}
+            before = state()  # the filters' own boxes
+            out = locs[fb].refine(finder, obs.tracks)
+            after = state()
+            for tid, moved, _ in out:
+                if tid not in before or tid not in after:
+                    continue
+                if not fb:  # the filter keeps its own box
+                    np.testing.assert_allclose(after[tid], before[tid], rtol=1e-6, atol=1e-6)
+                else:  # the filter's box is pulled towards the moved one
+                    compared += 1
+                    gap_before = np.abs(np.subtract(before[tid], moved)).sum()
+                    gap_after = np.abs(np.subtract(after[tid], moved)).sum()
+                    closer += gap_after < gap_before
+    assert compared > 10 and closer == compared
+
+
+def test_the_feedback_setting_is_saved_and_an_old_file_reads_without_it(synth_model, tmp_path):
+    import json
+
+    path = save_model(dataclasses.replace(synth_model, localiser=_constant_localiser([0, 0, 0, 0], feedback=True)),
+                      tmp_path / "model")
+    assert load_model(path).localiser.feedback is True
+
+    def set_feedback(value):
+        def edit(arrays):
+            header = json.loads(arrays["header"].tobytes().decode("utf-8"))
+            if value is None:
+                del header["localiser"]["feedback"]
+            else:
+                header["localiser"]["feedback"] = value
+            arrays["header"] = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
+        return edit
+
+    _rewrite_arrays(path, set_feedback(None))
+    assert load_model(path).localiser.feedback is False
+    _rewrite_arrays(path, set_feedback("yes"))
+    with pytest.raises(ValueError, match="damaged gesture model.*'feedback' must be true or false.*yes"):
+        load_model(path)

@@ -48,3 +48,20 @@ def test_measurements_are_column_vectors_for_filterpy_2():
 def test_bad_parameters_are_named():
     with pytest.raises(ValueError, match="'max_missed' parameter of HandTracker"):
         HandTracker(max_missed=-1)
+
+
+def test_a_second_measurement_pulls_the_box_towards_it_without_a_time_step():
+    tr = HandTracker()
+    _run(tr, [(40, 30, 20, 30)] * 5)
+    before, hits, t = tr.box, tr.hits, tr._t
+    tr.correct((50, 30, 20, 30))
+    x = tr.box[0]
+    assert before[0] < x < 50                      # between the two measurements
+    assert (tr.hits, tr._t) == (hits, t)           # the same frame: no step, no hit
+    assert tr.update((50, 30, 20, 30), 5 / 30)[0] > x  # and the next frame goes on from there
+
+
+def test_a_second_measurement_without_a_track_does_nothing():
+    tr = HandTracker()
+    tr.correct((10, 10, 20, 20))
+    assert tr.box is None and not tr.active
