@@ -146,8 +146,7 @@ class HandTracker:
         if box_iou(self._state_box(), box) < self.gate:
             self._start(box, t)
             return self.box
-        x, y, w, h = box
-        self._kf.update(np.array([[x + w / 2], [y + h / 2], [w], [h]], dtype=float))
+        self.correct(box)
         self.missed = 0
         self.hits += 1
         return self.box
