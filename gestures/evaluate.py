@@ -12,6 +12,10 @@ The metrics are DESIGN.md's "Detection rate" section, exactly:
 - false alarms by where they fall (`false_alarm_kind`): while another gesture is held
   (a confusion), within a second before or after a segment of their own gesture (early, late),
   between segments, or on clips without gestures;
+- missed segments by where the hand was lost (`miss_kind`, on clips with annotated boxes): the
+  first stage that lost it on most of the segment's frames — no ROI candidate on it, no Kalman
+  track on it, the box read moved off it (the skin stage, the localiser) — else the classifier
+  (its window never read as the gesture for k frames in a row), else the decoder;
 - latency = emission time - segment start, median and 90th percentile;
 - frame-level confusion over the five gestures and none (the classifier's label on each frame,
   "none" where nothing is tracked); ROI and tracking IoU on frames with annotated boxes;
@@ -58,7 +62,7 @@ from handcoach.gestures.roi import box_iou
 
 __all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "CNN_OPERATING_THRESHOLDS", "match_segments", "evaluate",
            "annotated_boxes", "summarise", "by_groups", "operating_points", "HOLD_FRAMES",
-           "FALSE_ALARM_KINDS", "false_alarm_kind"]
+           "FALSE_ALARM_KINDS", "false_alarm_kind", "MISS_KINDS", "miss_kind"]
 
 PRE_MARGIN_S = 0.2
 POST_MARGIN_S = 0.3
@@ -176,7 +180,9 @@ def _clip_run(recognizer, clip):
     events, truth, pred, times, tracks = [], [], [], [], []
     roi_iou, track_iou = [], []
     boxed_events, boxed_pred, boxed_frames = [], [], []
+    stages = []  # (frame, candidate IoU, Kalman IoU, read box IoU, the hand's label) on boxed gesture frames
     none = recognizer.model.classifier.none_label
+    threshold = float(recognizer.model.classifier.threshold)
     steady = bool(recognizer.model.config.decoder.get("steady", False))
     boxed = make_decoder(recognizer.model.config, recognizer.model.classifier.threshold) if boxes else None
     frames0, secs0 = recognizer.frames, recognizer.seconds
@@ -193,6 +199,8 @@ def _clip_run(recognizer, clip):
             if i in boxes:
                 roi_iou.append(box_iou(last.roi_box, boxes[i]))
                 track_iou.append(box_iou(last.box, boxes[i]))
+                if g is not None:
+                    stages.append(_stage_row(i, last, boxes[i], threshold, none))
             if boxed is not None:
                 label, score, named = none, 0.0, none
                 win = recognizer.finder.window(boxes[i]) if i in boxes else None
@@ -213,7 +221,68 @@ def _clip_run(recognizer, clip):
         "times": times, "tracks": tracks,
         "boxed_events": boxed_events if boxed is not None else None,
         "boxed_pred": boxed_pred, "boxed_frames": boxed_frames,
+        "stages": stages, "k": int(recognizer.model.config.decoder.get("k", 4)),
     }
+
+
+def _stage_row(i, last, box, threshold, none):
+    """How far the annotated hand ``box`` got through the recogniser on frame ``i`` (``last``: the
+    `FrameResult`): the best IoU with it of the candidates, of the Kalman states and of the boxes
+    the tracks were read at, and the label of the track read nearest the hand (None: no read box
+    within `MISS_IOU`)."""
+    obs = last.observation
+    cand = max((box_iou(b, box) for b in obs.candidates), default=0.0) if obs is not None else 0.0
+    state = max((box_iou(b, box) for b in obs.states), default=0.0) if obs is not None else 0.0
+    read = {tid: b for tid, b in last.boxes}
+    best, hand = 0.0, None
+    for tid, gesture, score in last.tracks:
+        iou = box_iou(read.get(tid), box)
+        if iou > best:
+            best, hand = iou, (gesture if score >= threshold else none)
+    return (i, cand, state, best, hand if best >= MISS_IOU else None)
+
+
+MISS_IOU = 0.3
+"""A stage found the hand on a frame when one of its boxes overlaps the annotated one this much."""
+MISS_KINDS = ("roi", "tracking", "box", "classifier", "decoder", "unboxed")
+"""Where a missed segment was lost (`miss_kind`)."""
+
+
+def miss_kind(segment, rows, k) -> str:
+    """Where the recogniser lost a missed ``segment``, one of `MISS_KINDS`, from its frames'
+    stage rows (`_clip_run`'s ``stages``: frame, candidate / Kalman / read-box IoU with the
+    annotated box, the label read nearest the hand): the first stage that found the hand on
+    fewer than half of the segment's boxed frames — ``"roi"`` (no candidate on it), ``"tracking"``
+    (no Kalman track on it), ``"box"`` (the box read was moved off it: the skin stage or the
+    localiser) — else ``"classifier"`` when the hand's window was never read as the gesture on
+    ``k`` frames in a row (read as none or as another gesture), else ``"decoder"`` (read, but no
+    event of it matched the segment: another gesture's event came first, or its hold began
+    before the window); ``"unboxed"`` without annotated boxes.
+
+    >>> from types import SimpleNamespace as S
+    >>> seg = S(start=10, end=14, gesture="reward")
+    >>> ok = [(i, 0.8, 0.8, 0.7, "reward") for i in range(10, 14)]
+    >>> miss_kind(seg, ok, k=4), miss_kind(seg, ok, k=5), miss_kind(seg, [], k=4)
+    ('decoder', 'classifier', 'unboxed')
+    >>> miss_kind(seg, [(i, 0.8, 0.6, 0.1, None) for i in range(10, 14)], k=4)
+    'box'
+    """
+    rows = [r for r in rows if segment.start <= r[0] < segment.end]
+    if not rows:
+        return "unboxed"
+    for kind, col in (("roi", 1), ("tracking", 2), ("box", 3)):
+        if sum(r[col] >= MISS_IOU for r in rows) < 0.5 * len(rows):
+            return kind
+    run, prev = 0, None
+    for i, _, _, _, label in rows:
+        if label == segment.gesture:
+            run = run + 1 if prev == i - 1 else 1
+        else:
+            run = 0
+        prev = i
+        if run >= k:
+            return "decoder"
+    return "classifier"
 
 
 def annotated_boxes(clips, runs) -> dict | None:
@@ -340,6 +409,7 @@ def summarise(clips, runs, names=None):
     latencies = []
     n_false = 0
     kinds = dict.fromkeys(FALSE_ALARM_KINDS, 0)
+    missed = dict.fromkeys(MISS_KINDS, 0)
     minutes = 0.0
     for clip, run in zip(clips, runs):
         segs = clip.annotation.segments if clip.annotation else ()
@@ -353,6 +423,8 @@ def summarise(clips, runs, names=None):
             if lat is not None:
                 per_gesture[seg.gesture][0] += 1
                 latencies.append(lat)
+            elif "stages" in run:  # a run of the recogniser (not a replay of its events)
+                missed[miss_kind(seg, run["stages"], run["k"])] += 1
         n_false += len(fas)
         minutes += clip.n_frames / clip.fps / 60.0
     rates = {g: (d / n if n else None) for g, (d, n) in per_gesture.items()}
@@ -368,6 +440,7 @@ def summarise(clips, runs, names=None):
         "false_alarms": n_false,
         "false_alarms_per_minute": n_false / minutes if minutes > 0 else None,
         "false_alarm_kinds": kinds,
+        "miss_kinds": missed,
         "latency_median_s": float(np.median(latencies)) if latencies else None,
         "latency_p90_s": float(np.percentile(latencies, 90)) if latencies else None,
     }
@@ -482,7 +555,7 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
         "operating.png): " + ", ".join(_point(p) for p in report["operating_points"]))
     if report["hold_points"]:
         thr = report["model"]["threshold"]
-        log(f"at other hold lengths k (frames above the threshold, the model's {thr:g}; replayed, "
+        log(f"at other hold lengths k (at the model's threshold {thr:g}; replayed, "
             f"report.md has every threshold): "
             + ", ".join(f"k = {p['k']}: {_point(p).split(' ', 1)[1]}" for p in report["hold_points"]
                         if p["threshold"] == thr))
@@ -527,6 +600,7 @@ def headline(report) -> str:
     return (
         f"mean detection rate {pct(report['mean_detection_rate'])} over {report['segments']} segments "
         f"in {report['clips']} clips ({per})\n"
+        + _misses_short(report.get("miss_kinds")) +
         f"false alarms {num(report['false_alarms_per_minute'])}/min ({report['false_alarms']} in "
         f"{report['minutes']:.1f} min{_kinds_short(report.get('false_alarm_kinds'))})   "
         f"latency median {num(report['latency_median_s'])} s, "
@@ -584,6 +658,7 @@ def _markdown(r) -> str:
               f"- false alarms: {r['false_alarms']} in {r['minutes']:.2f} min = "
               f"{num(r['false_alarms_per_minute'], '{:.2f}')} per minute"
               + _kinds_text(r.get("false_alarm_kinds")),
+              *_misses_text(r.get("miss_kinds")),
               f"- latency from segment start: median {num(r['latency_median_s'])} s, "
               f"90th percentile {num(r['latency_p90_s'])} s",
               f"- frame-level accuracy {pct(r['frame_accuracy'])}; ROI IoU {num(r['roi_iou_mean'])}, "
@@ -643,6 +718,30 @@ def _markdown(r) -> str:
         lines += ["", "![operating points](operating.png)"]
     lines += ["", "![confusion](confusion.png)", ""]
     return "\n".join(lines)
+
+
+_MISS_WORDS = {"roi": "no ROI candidate on the hand", "tracking": "no Kalman track on it",
+               "box": "the box read moved off it (skin stage, localiser)",
+               "classifier": "the hand's window not read as the gesture for k frames in a row",
+               "decoder": "read, but no event of it matched (another gesture's came first, or its hold began before)",
+               "unboxed": "no annotated boxes to tell"}
+
+
+def _misses_short(kinds) -> str:
+    """The headline's line for `summarise`'s ``miss_kinds`` (empty when nothing was missed)."""
+    if not kinds or not sum(kinds.values()):
+        return ""
+    return (f"missed {sum(kinds.values())} (where they were lost: "
+            + ", ".join(f"{n} {k}" for k, n in kinds.items() if n) + ")\n")
+
+
+def _misses_text(kinds) -> list:
+    """``report.md``'s bullet for `summarise`'s ``miss_kinds``."""
+    if not kinds or not sum(kinds.values()):
+        return []
+    return [f"- missed {sum(kinds.values())} segments, by the first stage that lost the hand on most of a "
+            f"segment's boxed frames (IoU below {MISS_IOU:g}): "
+            + "; ".join(f"{n} {k} ({_MISS_WORDS[k]})" for k, n in kinds.items() if n)]
 
 
 def _kinds_short(kinds) -> str:

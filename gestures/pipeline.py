@@ -184,6 +184,11 @@ class HandObservation:
     tracks: list = field(default_factory=list)
     """Every confirmed track as ``(track_id, box, window)``, oldest first (``box``/``window``
     above are the first)."""
+    candidates: list = field(default_factory=list)
+    """The hand candidates the tracks were given (the ROI's boxes, cut by the skin stage, and
+    the skin regions), before the Kalman filters fused them."""
+    states: list = field(default_factory=list)
+    """Every track's Kalman-filtered box, confirmed or not, before the skin stage cuts it."""
 
 
 def _as_bgr_or_grey(frame, where):
@@ -296,7 +301,9 @@ class HandFinder:
                 if win is not None:
                     tracks.append((tr.track_id, full, win))
         first = tracks[0] if tracks else (None, None, None)
-        return HandObservation(self._to_frame(m.box), first[1], first[2], tracks)
+        return HandObservation(self._to_frame(m.box), first[1], first[2], tracks,
+                               [self._to_frame(b) for b in boxes],
+                               [self._to_frame(tr._state_box()) for tr in self.tracks])
 
     def learn_skin(self, box) -> None:
         """Teach `SkinBox`'s colour model (``config.skin["adaptive"]``) that the moving pixels
@@ -422,6 +429,11 @@ class FrameResult:
     """``(track_id, gesture, score)`` of every track classified on the frame: the gesture its
     window scored best for (even below the "none" threshold) and that score — what a decoder
     at another threshold would have seen (`handcoach.gestures.evaluate`'s operating points)."""
+    boxes: tuple = ()
+    """``(track_id, box)`` of the same tracks: the box each was read at (frame pixels; after the
+    skin stage, the box localiser and the box scorer)."""
+    observation: HandObservation | None = None
+    """What `HandFinder` saw on the frame (its candidates and Kalman states for the reports)."""
 
 
 class GestureRecognizer:
@@ -570,7 +582,8 @@ class GestureRecognizer:
             ev = self.decoder.update(t, seen)
         else:
             ev = self.decoder.update(t, named if steady else label, score)
-        self.last = FrameResult(t, obs.roi_box, box, label, score, tuple(named_scores))
+        self.last = FrameResult(t, obs.roi_box, box, label, score, tuple(named_scores),
+                                tuple((tid, b) for tid, b, _ in obs.tracks), obs)
         self.seconds += time.perf_counter() - start
         self.frames += 1
         return [] if ev is None else [ev]

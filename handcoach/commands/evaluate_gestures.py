@@ -14,7 +14,9 @@ write DIR/events.csv (clip,frame,t,gesture,score: one row per hold start), DIR/r
 DIR/report.md and DIR/confusion.png: mean and per-gesture detection rate (a segment's window
 runs 0.2 s before to 0.3 s after it), false alarms per minute (clips without segments count)
 and where they fall (while another gesture is held, early or late for their own, between
-segments, on clips without gestures), latency median and p90, frame-level confusion,
+segments, on clips without gestures), where each missed gesture was lost (no ROI candidate
+on the hand, no track on it, the box read moved off it, the classifier, the decoder; clips
+with annotated boxes), latency median and p90, frame-level confusion,
 ROI/tracking IoU, frames per second, and a breakdown over the clips' meta fields; and the
 operating points (DIR/operating.png: the figures had the "none" threshold been another, the
 hold decoder replayed on the run's track scores), at other hold lengths too (the decoder's k:

@@ -6,7 +6,7 @@ import pytest
 
 from handcoach.datasets import list_clips
 from handcoach.gestures import evaluate, match_segments
-from handcoach.gestures.evaluate import false_alarm_kind, summarise
+from handcoach.gestures.evaluate import false_alarm_kind, miss_kind, summarise
 
 
 def seg(start, end, gesture):
@@ -81,6 +81,69 @@ def test_summarise_counts_the_false_alarms_by_kind():
     assert r["false_alarms"] == 4
     assert r["false_alarm_kinds"] == {"confusion": 1, "early": 1, "late": 0, "between": 1, "no_hand": 1}
     assert sum(r["false_alarm_kinds"].values()) == r["false_alarms"]
+
+
+def _rows(frames, cand=0.8, state=0.8, box=0.7, label="reward"):
+    return [(i, cand, state, box, label) for i in frames]
+
+
+def test_each_miss_is_told_by_the_first_stage_that_lost_the_hand():
+    s = seg(10, 20, "reward")
+    assert miss_kind(s, _rows(range(10, 20), cand=0.1), k=4) == "roi"
+    assert miss_kind(s, _rows(range(10, 20), cand=0.1, state=0.0, box=0.0), k=4) == "roi"  # the first stage
+    assert miss_kind(s, _rows(range(10, 20), state=0.2), k=4) == "tracking"
+    assert miss_kind(s, _rows(range(10, 20), box=0.2, label=None), k=4) == "box"
+    assert miss_kind(s, _rows(range(10, 20), label="none"), k=4) == "classifier"
+    assert miss_kind(s, _rows(range(10, 20), label="positive"), k=4) == "classifier"
+    assert miss_kind(s, _rows(range(10, 20)), k=4) == "decoder"  # read for 10 frames, yet missed
+    # half the frames found is enough; fewer is not
+    half = _rows(range(10, 15)) + _rows(range(15, 20), cand=0.0)
+    assert miss_kind(s, half, k=4) == "decoder"
+    assert miss_kind(s, _rows(range(10, 14)) + _rows(range(14, 20), cand=0.0), k=4) == "roi"
+    # k frames in a row: a frame read otherwise, or a frame without a box, breaks the run
+    broken = _rows(range(10, 13)) + _rows([13], label="none") + _rows(range(14, 17))
+    assert miss_kind(s, broken, k=4) == "classifier"
+    assert miss_kind(s, _rows([10, 11, 12, 14, 15, 16]), k=4) == "classifier"
+    # only the segment's own frames count; none of them boxed: nothing to tell
+    assert miss_kind(s, _rows(range(0, 10)) + _rows(range(20, 30)), k=4) == "unboxed"
+
+
+def test_summarise_counts_the_misses_by_kind_and_replayed_events_by_none():
+    clips = [S(annotation=S(segments=[seg(10, 20, "reward"), seg(30, 40, "neutral"), seg(45, 55, "neutral")]),
+               fps=FPS, n_frames=60)]
+    ev = lambda t, g: (0, S(t=t, gesture=g))  # noqa: E731
+    stages = _rows(range(10, 20), label="none") + _rows(range(30, 40), cand=0.0) + _rows(range(45, 55), label="neutral")
+    run = {"events": [ev(4.6, "neutral")], "stages": stages, "k": 4}
+    r = summarise(clips, [run])
+    assert r["miss_kinds"] == {"roi": 1, "tracking": 0, "box": 0, "classifier": 1, "decoder": 0, "unboxed": 0}
+    replay = summarise(clips, [{"events": run["events"]}])  # an operating point's replay: no stages
+    assert sum(replay["miss_kinds"].values()) == 0
+
+
+def test_the_misses_of_a_run_add_up_and_are_told_by_the_boxes(synth_clips, synth_model, tmp_path):
+    import copy
+
+    strict = copy.deepcopy(synth_model)
+    strict.classifier.threshold = 1e6  # nothing is ever read as a gesture: every segment missed
+    report = evaluate(strict, list_clips(synth_clips), tmp_path / "r", progress=False, log=lambda *a: None)
+    kinds = report["miss_kinds"]
+    assert sum(kinds.values()) == report["segments"] == 20
+    assert kinds["classifier"] >= 15  # the drawn hands are found and tracked, then read as none
+    assert "missed 20 (where they were lost:" in (tmp_path / "r" / "report.md").read_text()
+
+    def far(boxes, size):  # annotated boxes in the corner away from the hand: no stage is near them
+        w, h = size
+        return [[f, 0 if x + bw / 2 > w / 2 else w - bw, 0 if y + bh / 2 > h / 2 else h - bh, bw, bh]
+                for f, x, y, bw, bh in boxes]
+
+    clips = list_clips(_with_boxes(synth_clips, tmp_path / "far", far))
+    report = evaluate(strict, clips, tmp_path / "r2", progress=False, log=lambda *a: None)
+    assert report["miss_kinds"]["roi"] == 20
+
+    own = evaluate(synth_model, list_clips(synth_clips), tmp_path / "r3", progress=False, log=lambda *a: None)
+    missed = round(sum((1 - r) * own["segments_per_gesture"][g] for g, r in own["detection_rate"].items()
+                       if r is not None))
+    assert sum(own["miss_kinds"].values()) == missed
 
 
 def test_evaluate_writes_every_report_file_with_the_metrics(synth_clips, synth_model, tmp_path):
