@@ -14,7 +14,8 @@ The metrics are DESIGN.md's "Detection rate" section, exactly:
   between segments, or on clips without gestures;
 - missed segments by where the hand was lost (`miss_kind`, on clips with annotated boxes): the
   first stage that lost it on most of the segment's frames — no ROI candidate on it, no Kalman
-  track on it, the box read moved off it (the skin stage, the localiser) — else the classifier
+  track on it (the skin stage's cut of the candidates included), the box read moved off it
+  (the skin stage, the localiser) — else the classifier
   (its window never read as the gesture for k frames in a row), else the decoder;
 - latency = emission time - segment start, median and 90th percentile;
 - frame-level confusion over the five gestures and none (the classifier's label on each frame,
@@ -227,11 +228,12 @@ def _clip_run(recognizer, clip):
 
 def _stage_row(i, last, box, threshold, none):
     """How far the annotated hand ``box`` got through the recogniser on frame ``i`` (``last``: the
-    `FrameResult`): the best IoU with it of the candidates, of the Kalman states and of the boxes
-    the tracks were read at, and the label of the track read nearest the hand (None: no read box
-    within `MISS_IOU`)."""
+    `FrameResult`): how much of it the best ROI candidate covers (a blob of hand and forearm
+    holds the hand), the best IoU with it of the Kalman states and of the boxes the tracks were
+    read at, and the label of the track read nearest the hand (None: no read box within
+    `MISS_IOU`)."""
     obs = last.observation
-    cand = max((box_iou(b, box) for b in obs.candidates), default=0.0) if obs is not None else 0.0
+    cand = max((_coverage(b, box) for b in obs.candidates), default=0.0) if obs is not None else 0.0
     state = max((box_iou(b, box) for b in obs.states), default=0.0) if obs is not None else 0.0
     read = {tid: b for tid, b in last.boxes}
     best, hand = 0.0, None
@@ -242,19 +244,31 @@ def _stage_row(i, last, box, threshold, none):
     return (i, cand, state, best, hand if best >= MISS_IOU else None)
 
 
+def _coverage(a, box) -> float:
+    """The fraction of ``box``'s area inside ``a`` (both ``(x, y, w, h)``)."""
+    iw = min(a[0] + a[2], box[0] + box[2]) - max(a[0], box[0])
+    ih = min(a[1] + a[3], box[1] + box[3]) - max(a[1], box[1])
+    return float(iw * ih) / float(box[2] * box[3]) if iw > 0 and ih > 0 and box[2] * box[3] > 0 else 0.0
+
+
 MISS_IOU = 0.3
-"""A stage found the hand on a frame when one of its boxes overlaps the annotated one this much."""
+"""A stage found the hand on a frame when one of its boxes overlaps the annotated one this much
+(IoU; the ROI's candidates: `MISS_COVER`)."""
+MISS_COVER = 0.5
+"""The ROI found the hand on a frame when one of its candidates covers this much of the annotated box."""
 MISS_KINDS = ("roi", "tracking", "box", "classifier", "decoder", "unboxed")
 """Where a missed segment was lost (`miss_kind`)."""
 
 
 def miss_kind(segment, rows, k) -> str:
     """Where the recogniser lost a missed ``segment``, one of `MISS_KINDS`, from its frames'
-    stage rows (`_clip_run`'s ``stages``: frame, candidate / Kalman / read-box IoU with the
-    annotated box, the label read nearest the hand): the first stage that found the hand on
-    fewer than half of the segment's boxed frames — ``"roi"`` (no candidate on it), ``"tracking"``
-    (no Kalman track on it), ``"box"`` (the box read was moved off it: the skin stage or the
-    localiser) — else ``"classifier"`` when the hand's window was never read as the gesture on
+    stage rows (`_clip_run`'s ``stages``: frame, the share of the annotated box the best ROI
+    candidate covers, the Kalman states' and read boxes' best IoU with it, the label read
+    nearest the hand): the first stage that found the hand on
+    fewer than half of the segment's boxed frames — ``"roi"`` (no ROI candidate on it: a motion
+    blob or skin region), ``"tracking"`` (no Kalman track on it: the skin stage cut the candidate
+    off the hand, or no track took it), ``"box"`` (the box read was moved off it: the skin stage
+    or the localiser) — else ``"classifier"`` when the hand's window was never read as the gesture on
     ``k`` frames in a row (read as none or as another gesture), else ``"decoder"`` (read, but no
     event of it matched the segment: another gesture's event came first, or its hold began
     before the window); ``"unboxed"`` without annotated boxes.
@@ -270,8 +284,8 @@ def miss_kind(segment, rows, k) -> str:
     rows = [r for r in rows if segment.start <= r[0] < segment.end]
     if not rows:
         return "unboxed"
-    for kind, col in (("roi", 1), ("tracking", 2), ("box", 3)):
-        if sum(r[col] >= MISS_IOU for r in rows) < 0.5 * len(rows):
+    for kind, col, least in (("roi", 1, MISS_COVER), ("tracking", 2, MISS_IOU), ("box", 3, MISS_IOU)):
+        if sum(r[col] >= least for r in rows) < 0.5 * len(rows):
             return kind
     run, prev = 0, None
     for i, _, _, _, label in rows:
@@ -720,7 +734,7 @@ def _markdown(r) -> str:
     return "\n".join(lines)
 
 
-_MISS_WORDS = {"roi": "no ROI candidate on the hand", "tracking": "no Kalman track on it",
+_MISS_WORDS = {"roi": "no ROI candidate on the hand", "tracking": "no Kalman track on it (the skin cut included)",
                "box": "the box read moved off it (skin stage, localiser)",
                "classifier": "the hand's window not read as the gesture for k frames in a row",
                "decoder": "read, but no event of it matched (another gesture's came first, or its hold began before)",
@@ -740,7 +754,8 @@ def _misses_text(kinds) -> list:
     if not kinds or not sum(kinds.values()):
         return []
     return [f"- missed {sum(kinds.values())} segments, by the first stage that lost the hand on most of a "
-            f"segment's boxed frames (IoU below {MISS_IOU:g}): "
+            f"segment's boxed frames (no candidate covering {MISS_COVER:g} of the hand's box; no box with "
+            f"an IoU of {MISS_IOU:g} with it): "
             + "; ".join(f"{n} {k} ({_MISS_WORDS[k]})" for k, n in kinds.items() if n)]
 
 

@@ -185,8 +185,8 @@ class HandObservation:
     """Every confirmed track as ``(track_id, box, window)``, oldest first (``box``/``window``
     above are the first)."""
     candidates: list = field(default_factory=list)
-    """The hand candidates the tracks were given (the ROI's boxes, cut by the skin stage, and
-    the skin regions), before the Kalman filters fused them."""
+    """What the ROI found: the motion branch's candidate boxes (before the skin stage cuts them)
+    and the skin regions added to them."""
     states: list = field(default_factory=list)
     """Every track's Kalman-filtered box, confirmed or not, before the skin stage cuts it."""
 
@@ -280,6 +280,7 @@ class HandFinder:
         e = self.edges(small, freeze)
         self._moving = cv2.bitwise_or(self.motion.foreground, e.mask)
         boxes = [c.box for c in m.candidates]
+        found = list(boxes)  # what the ROI found, before the skin stage cuts it
         if self.skin is not None and (boxes or self.tracks):
             # the Kalman filter follows the hand, not the arm or mover it is joined to
             self.skin.prepare(small, self.motion.foreground)
@@ -289,6 +290,7 @@ class HandFinder:
                 for box in self.motion.blobs(self.skin.hand_mask, self.config.skin_regions):
                     if all(box_iou(box, b) < 0.5 for b in boxes):
                         boxes.append(box)
+                        found.append(box)
         self._associate(boxes, t)
         tracks = []
         for tr in self.tracks:
@@ -302,7 +304,7 @@ class HandFinder:
                     tracks.append((tr.track_id, full, win))
         first = tracks[0] if tracks else (None, None, None)
         return HandObservation(self._to_frame(m.box), first[1], first[2], tracks,
-                               [self._to_frame(b) for b in boxes],
+                               [self._to_frame(b) for b in found],
                                [self._to_frame(tr._state_box()) for tr in self.tracks])
 
     def learn_skin(self, box) -> None:
