@@ -496,7 +496,8 @@ def by_groups(clips, field: str) -> dict:
 def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) -> dict:
     """Run the whole pipeline on every clip and write the report.
 
-    Writes ``events.csv`` (clip,frame,t,gesture,score), ``report.json``, ``report.md`` and
+    Writes ``events.csv`` (clip,frame,t,gesture,score), ``misses.csv`` (clip,start,end,gesture,kind:
+    every missed segment and `miss_kind`'s stage), ``report.json``, ``report.md`` and
     ``confusion.png`` into ``report_dir`` (created). Files are written to a temporary folder
     first and moved in only when all are complete. Returns the report dict.
 
@@ -644,13 +645,22 @@ def _write_report(report_dir: Path, clips, runs, report):
             for name, run in zip(clip_names(clips), runs):
                 for i, ev in run["events"]:
                     w.writerow([name, i, f"{ev.t:.4f}", ev.gesture, f"{ev.score:.4f}"])
+        with open(tmp / "misses.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["clip", "start", "end", "gesture", "kind"])
+            for name, clip, run in zip(clip_names(clips), clips, runs):
+                segs = clip.annotation.segments if clip.annotation else ()
+                lats, _ = match_segments(segs, [ev for _, ev in run["events"]], clip.fps)
+                for seg, lat in zip(segs, lats):
+                    if lat is None:
+                        w.writerow([name, seg.start, seg.end, seg.gesture, miss_kind(seg, run["stages"], run["k"])])
         with open(tmp / "report.json", "w") as fh:
             json.dump(report, fh, indent=2)
         (tmp / "report.md").write_text(_markdown(report))
         _confusion_png(tmp / "confusion.png", report)
         _operating_png(tmp / "operating.png", report)
         report_dir.mkdir(parents=True, exist_ok=True)
-        for name in ("events.csv", "report.json", "report.md", "confusion.png", "operating.png"):
+        for name in ("events.csv", "misses.csv", "report.json", "report.md", "confusion.png", "operating.png"):
             os.replace(tmp / name, report_dir / name)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

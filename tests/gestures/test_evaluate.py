@@ -130,6 +130,9 @@ def test_the_misses_of_a_run_add_up_and_are_told_by_the_boxes(synth_clips, synth
     assert sum(kinds.values()) == report["segments"] == 20
     assert kinds["classifier"] >= 15  # the drawn hands are found and tracked, then read as none
     assert "missed 20 (where they were lost:" in (tmp_path / "r" / "report.md").read_text()
+    rows = list(csv.DictReader(open(tmp_path / "r" / "misses.csv")))
+    assert len(rows) == 20 and {r["kind"] for r in rows} <= set(kinds)
+    assert sum(r["kind"] == "classifier" for r in rows) == kinds["classifier"]
 
     def far(boxes, size):  # annotated boxes in the corner away from the hand: no stage is near them
         w, h = size
@@ -150,8 +153,8 @@ def test_evaluate_writes_every_report_file_with_the_metrics(synth_clips, synth_m
     clips = list_clips(synth_clips)
     report = evaluate(synth_model, clips, tmp_path / "r", progress=False, log=lambda *a: None)
     out = tmp_path / "r"
-    assert {p.name for p in out.iterdir()} == {"events.csv", "report.json", "report.md", "confusion.png",
-                                               "operating.png"}
+    assert {p.name for p in out.iterdir()} == {"events.csv", "misses.csv", "report.json", "report.md",
+                                               "confusion.png", "operating.png"}
     stored = json.loads((out / "report.json").read_text())
     assert stored["segments"] == 20 and stored["clips"] == 5
     assert stored["mean_detection_rate"] == report["mean_detection_rate"]
