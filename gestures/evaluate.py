@@ -708,12 +708,15 @@ def _markdown(r) -> str:
                          f"| {pct(v['frame_accuracy'])} | " + " | ".join(pct(x) for x in v["detection_rate"].values()) + " |")
     if r["conditions"]:
         lines += ["", "## By condition (clip meta fields)", "",
-                  "| field | value | clips | segments | mean detection | false alarms/min | latency median |",
-                  "|---|---|---|---|---|---|---|"]
+                  "| field | value | clips | segments | mean detection | false alarms/min | latency median | "
+                  "missed: " + " / ".join(MISS_KINDS) + " |",
+                  "|---|---|---|---|---|---|---|---|"]
         for key, vals in r["conditions"].items():
             for val, s in vals.items():
+                mk = s.get("miss_kinds") or {}
                 lines.append(f"| {key} | {val} | {s['clips']} | {s['segments']} | {pct(s['mean_detection_rate'])} "
-                             f"| {num(s['false_alarms_per_minute'], '{:.2f}')} | {num(s['latency_median_s'])} |")
+                             f"| {num(s['false_alarms_per_minute'], '{:.2f}')} | {num(s['latency_median_s'])} | "
+                             + " / ".join(str(mk.get(k, 0)) for k in MISS_KINDS) + " |")
     if r.get("operating_points"):
         lines += ["", "## Operating points (the decoder replayed at other \"none\" thresholds, same tracks)", "",
                   "| threshold | mean detection | false alarms/min | latency median |", "|---|---|---|---|"]

@@ -129,7 +129,10 @@ def test_the_misses_of_a_run_add_up_and_are_told_by_the_boxes(synth_clips, synth
     kinds = report["miss_kinds"]
     assert sum(kinds.values()) == report["segments"] == 20
     assert kinds["classifier"] >= 15  # the drawn hands are found and tracked, then read as none
-    assert "missed 20 (where they were lost:" in (tmp_path / "r" / "report.md").read_text()
+    md = (tmp_path / "r" / "report.md").read_text()
+    assert "missed 20 (where they were lost:" in md
+    assert "| missed: roi / tracking / box / classifier / decoder / unboxed |" in md  # per condition too
+    assert all(sum(v["miss_kinds"].values()) == v["segments"] for v in report["conditions"]["skin"].values())
     rows = list(csv.DictReader(open(tmp_path / "r" / "misses.csv")))
     assert len(rows) == 20 and {r["kind"] for r in rows} <= set(kinds)
     assert sum(r["kind"] == "classifier" for r in rows) == kinds["classifier"]
