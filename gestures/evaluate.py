@@ -181,7 +181,7 @@ def _clip_run(recognizer, clip):
     events, truth, pred, times, tracks = [], [], [], [], []
     roi_iou, track_iou = [], []
     boxed_events, boxed_pred, boxed_frames = [], [], []
-    stages = []  # (frame, candidate IoU, Kalman IoU, read box IoU, the hand's label) on boxed gesture frames
+    stages = []  # `_stage_row` of every boxed frame inside a segment
     none = recognizer.model.classifier.none_label
     threshold = float(recognizer.model.classifier.threshold)
     steady = bool(recognizer.model.config.decoder.get("steady", False))
@@ -222,7 +222,7 @@ def _clip_run(recognizer, clip):
         "times": times, "tracks": tracks,
         "boxed_events": boxed_events if boxed is not None else None,
         "boxed_pred": boxed_pred, "boxed_frames": boxed_frames,
-        "stages": stages, "k": int(recognizer.model.config.decoder.get("k", 4)),
+        "stages": stages, "k": int(recognizer.decoder.k),
     }
 
 
