@@ -157,6 +157,17 @@ class MotionROI:
         to background (over every 4th pixel of every 4th row, so a hand is a minority of them).
         Without it, a light level 10-30 % lower marks much of a bright room as moving until the
         background has re-learnt it. The recogniser turns it on (`RecognizerConfig.motion`).
+    dark_threshold : float or None, default=None
+        Where the background is dark the threshold falls towards this: it is ``threshold``
+        where the background's brightest channel is at least ``dark_level`` and in proportion
+        below, down to ``dark_threshold`` (a dark hand differs from a dark wall by fewer grey
+        levels than the noise allows everywhere else). None: ``threshold`` everywhere. Measured
+        (issue 5; the 200-clip CNN with its localiser, not retrained, five held-out sets, 245
+        segments): 12 took detection from 80.6 % to 81.8 % at the same 2.2 false alarms per
+        minute, the gestures the ROI lost from 15 to 7 (the darkest skin tones 67.7 -> 73.9 %,
+        the lightest 87.6 -> 84.8 %); with a hold of 8 frames 78 % with 0.4 against 74 %.
+    dark_level : float, default=64
+        The background level (grey levels) from which ``threshold`` applies in full.
 
     Examples
     --------
@@ -170,7 +181,7 @@ class MotionROI:
 
     def __init__(self, alpha=0.05, alpha_foreground=0.002, threshold=22.0, min_area=0.004,
                  open_size=3, close_size=5, reset_fraction=0.6, arm_cut=True, arm_length=3.75, max_candidates=5,
-                 gain=False):
+                 gain=False, dark_threshold=None, dark_level=64.0):
         _check_number(alpha, "alpha", "MotionROI", 0.0, 1.0)
         _check_number(alpha_foreground, "alpha_foreground", "MotionROI", 0.0, 1.0)
         _check_number(threshold, "threshold", "MotionROI", 0.0, 255.0)
@@ -192,6 +203,11 @@ class MotionROI:
         if not isinstance(gain, (bool, np.bool_)):
             raise ValueError(f"The 'gain' parameter of MotionROI must be True or False. Got {gain!r} instead.")
         self.gain = bool(gain)
+        if dark_threshold is not None:
+            _check_number(dark_threshold, "dark_threshold", "MotionROI", 0.0, threshold)
+        _check_number(dark_level, "dark_level", "MotionROI", 1.0, 255.0)
+        self.dark_threshold = dark_threshold
+        self.dark_level = dark_level
         self._arm = ArmCut(length=arm_length) if arm_cut else None
         self._open = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_size, open_size))
         self._close = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_size, close_size))
@@ -223,7 +239,13 @@ class MotionROI:
             if abs(ratio - 1.0) > 0.01:
                 ref = cv2.convertScaleAbs(self._bg, self._scaled, alpha=ratio)
         diff = _channel_max(cv2.absdiff(frame, ref))
-        _, raw = cv2.threshold(diff, self.threshold, 255, cv2.THRESH_BINARY)
+        if self.dark_threshold is None:
+            _, raw = cv2.threshold(diff, self.threshold, 255, cv2.THRESH_BINARY)
+        else:
+            # where the room is dark a hand differs from it by fewer grey levels
+            level = _channel_max(ref).astype(np.float32) * (self.threshold / self.dark_level)
+            np.clip(level, self.dark_threshold, self.threshold, out=level)
+            raw = cv2.compare(diff.astype(np.float32), level, cv2.CMP_GT)
         moving = cv2.countNonZero(raw)
         if moving > self.reset_fraction * h * w:
             self._bg[...] = frame

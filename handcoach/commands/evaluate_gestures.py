@@ -25,9 +25,10 @@ hold decoder replayed on the run's track scores), at other hold lengths too (the
 
 --threshold runs the model at another "none" threshold (a real run, not a replay), --k at
 another hold length (frames above the threshold before a hold starts; report.md's table of hold
-lengths shows what each would trade), --release with another number of frames that end a hold
-and --localiser-feedback (a model with a box localiser) with each moved box fused into its
-track's Kalman filter; --save-model then writes the model with them: a stricter model for a
+lengths shows what each would trade), --release with another number of frames that end a hold,
+--localiser-feedback (a model with a box localiser) with each moved box fused into its
+track's Kalman filter, and --dark-threshold with the motion threshold lowered where the room is
+dark; --save-model then writes the model with them: a stricter model for a
 study that cannot afford false alarms, chosen from figures you have seen (best on clips that
 are not the ones you will report).
 
@@ -60,8 +61,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--localiser-feedback", action="store_true",
                         help="a model with a box localiser: fuse each moved box into its track's "
                              "Kalman filter too (the track follows the hand the localiser finds)")
+    parser.add_argument("--dark-threshold", type=float, metavar="T",
+                        help="run with a motion threshold that falls to T grey levels where the room "
+                             "is dark (a dark hand differs from a dark room by less; MotionROI's "
+                             "dark_threshold)")
     parser.add_argument("--save-model", type=Path, metavar="OUT",
-                        help="with --threshold, --k, --release or --localiser-feedback: write the "
+                        help="with --threshold, --k, --release, --localiser-feedback or --dark-threshold: write the "
                              "model with them to OUT (a new file; MODEL is left as it is)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -71,15 +76,16 @@ def run(args) -> int:
 
     from handcoach.datasets import list_clips
     from handcoach.gestures import evaluate, load_model, save_model
+    from handcoach.gestures.roi import MotionROI
 
     decoder = {name: getattr(args, name) for name in ("k", "release") if getattr(args, name) is not None}
     for name, v in decoder.items():
         if v < 1:
             raise ValueError(f"--{name} must be a whole number of frames >= 1. Got {v} instead.")
     if args.save_model is not None:
-        if args.threshold is None and not decoder and not args.localiser_feedback:
+        if args.threshold is None and not decoder and not args.localiser_feedback and args.dark_threshold is None:
             raise ValueError("--save-model writes the model with the settings evaluated; give --threshold T, "
-                             "--k K, --release R or --localiser-feedback.")
+                             "--k K, --release R, --localiser-feedback or --dark-threshold T.")
         if args.save_model.resolve() == args.model.resolve():
             raise ValueError(f"--save-model {args.save_model}: is MODEL itself; give a new file, MODEL is kept.")
         if args.save_model.is_dir():
@@ -108,6 +114,11 @@ def run(args) -> int:
         model.config = replace(model.config, decoder={**model.config.decoder, **decoder})
         model.info = {**model.info, "decoder_set": {**decoder, "was": was, "by": "evaluate-gestures",
                                                     "evaluated_on": [str(f) for f in folders]}}
+    if args.dark_threshold is not None:
+        motion = {**model.config.motion, "dark_threshold": float(args.dark_threshold)}
+        MotionROI(**motion)  # a bad value is named before any clip is read
+        print(f"running with the motion threshold down to {args.dark_threshold:g} grey levels where the room is dark")
+        model.config = replace(model.config, motion=motion)
     clips = [c for folder in folders for c in list_clips(folder)]
     evaluate(model, clips, args.report, progress=not args.quiet, by=args.by)
     print(f"wrote {args.report}/report.md")
@@ -115,6 +126,7 @@ def run(args) -> int:
         save_model(model, args.save_model)
         what = ([f"threshold {args.threshold:g}"] if args.threshold is not None else []) + \
             [f"{n} {v}" for n, v in decoder.items()] + \
-            (["the localiser's boxes fed back"] if args.localiser_feedback else [])
+            (["the localiser's boxes fed back"] if args.localiser_feedback else []) + \
+            ([f"dark threshold {args.dark_threshold:g}"] if args.dark_threshold is not None else [])
         print(f"wrote {args.save_model} (the model with {', '.join(what)})")
     return 0

@@ -79,6 +79,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the motion branch differences against its background as it is, without "
                              "first scaling it by the room's light level (the default scales it: a lamp, "
                              "a cloud or a webcam's exposure does not mark the room as moving)")
+    parser.add_argument("--dark-threshold", type=float, default=None, metavar="T",
+                        help="the motion threshold falls from its 22 grey levels to T where the room is "
+                             "dark (background below 64: a dark hand differs from a dark room by less); "
+                             "default: 22 everywhere")
     parser.add_argument("--jitter", type=int, default=2, metavar="N",
                         help="extra hand windows per annotated frame at the box shifted and scaled a "
                              "little, as a tracker's box is (default 2; 0: the annotated box only)")
@@ -155,6 +159,11 @@ def run(args) -> int:
         lbp["ternary"] = args.ternary
     if args.no_light_gain:
         recognizer = replace(recognizer, motion={**recognizer.motion, "gain": False})
+    if args.dark_threshold is not None:
+        from handcoach.gestures.roi import MotionROI
+
+        recognizer = replace(recognizer, motion={**recognizer.motion, "dark_threshold": float(args.dark_threshold)})
+        MotionROI(**recognizer.motion)  # a bad value is named before any clip is read
     cnn = {}
     if args.epochs is not None:
         if args.classifier != "cnn":

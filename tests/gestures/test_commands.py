@@ -146,6 +146,23 @@ def test_evaluate_gestures_localiser_feedback_runs_and_saves_it_and_needs_a_loca
     assert not (tmp_path / "r2").exists()
 
 
+def test_evaluate_gestures_dark_threshold_runs_and_saves_it_and_names_a_bad_value(synth_clips, synth_model,
+                                                                                 tmp_path, capsys):
+    from handcoach.gestures import GestureRecognizer, load_model
+
+    model, before, out, printed = _evaluate_and_save(synth_model, synth_clips, tmp_path, capsys,
+                                                     "--dark-threshold", "12")
+    assert "motion threshold down to 12 grey levels" in printed and "dark threshold 12" in printed
+    dark = load_model(out)
+    assert dark.config.motion == {**synth_model.config.motion, "dark_threshold": 12.0}
+    assert GestureRecognizer(dark).finder.motion.dark_threshold == 12.0
+    assert load_model(model).config.motion == synth_model.config.motion and model.read_bytes() == before
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r2"),
+                 "--dark-threshold", "40"]) == 2  # above the threshold of 22 it falls from
+    assert "'dark_threshold' parameter of MotionROI" in capsys.readouterr().err
+    assert not (tmp_path / "r2").exists()
+
+
 def test_save_model_needs_a_threshold_and_a_new_file(synth_clips, synth_model, tmp_path, capsys):
     from handcoach.gestures import save_model
 
@@ -183,6 +200,21 @@ def test_train_gestures_no_light_gain_is_saved_in_the_model_and_used_by_its_reco
     assert GestureRecognizer(m).finder.motion.gain is False
     report = tmp_path / "report"
     assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(report), "--quiet"]) == 0
+
+
+def test_train_gestures_dark_threshold_is_saved_in_the_model_and_a_bad_one_writes_nothing(synth_clips, tmp_path,
+                                                                                         capsys):
+    from handcoach.gestures import GestureRecognizer, load_model
+
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet",
+                 "--dark-threshold", "12"]) == 0
+    m = load_model(model)
+    assert m.config.motion == {"gain": True, "dark_threshold": 12.0}
+    assert GestureRecognizer(m).finder.motion.dark_threshold == 12.0
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m2"), "--dark-threshold", "-1"]) == 2
+    assert "'dark_threshold' parameter of MotionROI" in capsys.readouterr().err
+    assert not (tmp_path / "m2").exists()
 
 
 def test_a_ternary_threshold_out_of_range_is_a_one_line_error(synth_clips, tmp_path, capsys):

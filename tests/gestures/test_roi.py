@@ -130,8 +130,29 @@ def test_motion_roi_works_on_grey_frames():
     assert roi(frame).box == (20, 10, 20, 40)
 
 
+def _step(roi, level, hand_level):
+    """The box ``roi`` finds when a 30 x 40 hand of ``hand_level`` appears before a wall of ``level``."""
+    wall = np.full((120, 160, 3), level, np.uint8)
+    roi(wall)
+    hand = wall.copy()
+    hand[40:80, 60:90] = hand_level
+    return roi(hand).box
+
+
+def test_a_dark_threshold_finds_a_dark_hand_on_a_dark_wall_and_only_there():
+    # a hand 15 grey levels from the wall: below the threshold of 22
+    assert _step(MotionROI(), 30, 45) is None
+    assert _step(MotionROI(dark_threshold=12), 30, 45) == (60, 40, 30, 40)  # dark: the threshold fell to 12
+    # before a bright wall the full threshold applies: the same 15 levels are not motion
+    assert _step(MotionROI(dark_threshold=12), 150, 165) is None
+    # half way up (a wall of 40, threshold 22 * 40 / 64 = 13.75): 15 levels are motion, 13 are not
+    assert _step(MotionROI(dark_threshold=12), 40, 55) == (60, 40, 30, 40)
+    assert _step(MotionROI(dark_threshold=12), 40, 53) is None
+
+
 @pytest.mark.parametrize("kwargs, name", [({"alpha": 2.0}, "alpha"), ({"close_size": 0}, "close_size"),
-                                          ({"threshold": -1}, "threshold")])
+                                          ({"threshold": -1}, "threshold"), ({"dark_threshold": 30}, "dark_threshold"),
+                                          ({"dark_level": 0}, "dark_level")])
 def test_motion_roi_rejects_bad_parameters_by_name(kwargs, name):
     with pytest.raises(ValueError, match=f"'{name}' parameter of MotionROI"):
         MotionROI(**kwargs)
