@@ -146,7 +146,33 @@ def sarsa_step(wt, f, i, r, x2, f2, values, params, bg, dom, m):  # pragma: no c
 def warm_up() -> None:
     """Compile (or load from the disk cache) both functions for the argument types the learners
     pass, so that a live session's clock does not start while numba compiles (~5 s on a new
-    machine, ~0.3 s from the cache)."""
+    machine, ~0.3 s from the cache).
+
+    A disk cache this process cannot load is dropped and the functions compiled again. numba
+    keys its cache by this file, but the machine code it stores names the module that compiled
+    it: code cached by a process that imported the file under another name (``learning._compiled``,
+    from a shell in the checkout's folder) fails to load elsewhere with ``No module named
+    'learning'``, and every session would fail with it.
+    """
+    try:
+        _call_both()
+    except Exception as exc:  # noqa: BLE001 - numba raises whatever unpickling the cache raised
+        for function in (rbf_into, sarsa_step):
+            function._cache.flush()  # numba's on-disk index for this function: forget every entry
+        try:
+            _call_both()
+        except Exception as again:
+            raise RuntimeError(
+                f"handcoach.learning._compiled: numba could neither load its cache in {_cache_dir()} "
+                f"({type(exc).__name__}: {exc}) nor compile the learners' inner loops "
+                f"({type(again).__name__}: {again}); remove that folder and try again.") from again
+
+
+def _cache_dir() -> str:
+    return str(rbf_into._cache._cache_path)
+
+
+def _call_both() -> None:
     tables = np.zeros((2, 1, 2))
     dom = np.array([[0.0], [-1.0], [1.0]])
     wt = np.zeros((2, 2, 2))

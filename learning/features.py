@@ -42,11 +42,13 @@ _COMPILED = None
 
 
 def _kernels():
-    """`handcoach.learning._compiled` (numba), imported on the first call that needs it."""
+    """`handcoach.learning._compiled` (numba), imported and compiled (or loaded from its disk
+    cache, `_compiled.warm_up`) on the first call that needs it."""
     global _COMPILED
     if _COMPILED is None:
         from . import _compiled
 
+        _compiled.warm_up()
         _COMPILED = _compiled
     return _COMPILED
 
