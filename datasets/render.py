@@ -19,7 +19,7 @@ from .stream import GestureStream
 
 __all__ = ["RENDER_VERSION", "render_clip", "render_clips", "schedule", "contact_sheet"]
 
-RENDER_VERSION = "2"
+RENDER_VERSION = "3"
 """Bumped whenever the renderer draws differently (cached fixtures key on it)."""
 
 

@@ -169,9 +169,16 @@ def pose_joints(pose, style: int | None = None) -> dict[str, float]:
 
     ``style`` seeds one person's way of making each pose (finger curl, spread, thumb and
     wrist vary a few degrees); None gives the canonical pose.
+
+    ("via", a, a), between two holds of one gesture, is the relaxed hand: the person lets go
+    and forms the gesture again. (Halfway between a and itself is a itself: the hand went on
+    showing the gesture between the two holds, and a clip annotated two segments where its
+    pixels showed one hold.)
     """
     if not isinstance(pose, str):
         _, a, b = pose
+        if a == b:
+            return pose_joints("relaxed", style)
         mid = blend_poses(pose_joints(a, style), pose_joints(b, style), 0.5)
         return blend_poses(mid, pose_joints("relaxed", style), 0.4)
     joints = dict(POSES[pose])

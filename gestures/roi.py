@@ -208,6 +208,12 @@ class MotionROI:
         _check_number(dark_level, "dark_level", "MotionROI", 1.0, 255.0)
         self.dark_threshold = dark_threshold
         self.dark_level = dark_level
+        self._dark_lut = None
+        if dark_threshold is not None and dark_threshold < threshold:
+            # The threshold at each background level v, floored: an integer difference d is
+            # above the real threshold L exactly when it is above floor(L).
+            level = np.clip(np.arange(256) * (threshold / dark_level), dark_threshold, threshold)
+            self._dark_lut = np.floor(level).astype(np.uint8)
         self._arm = ArmCut(length=arm_length) if arm_cut else None
         self._open = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (open_size, open_size))
         self._close = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_size, close_size))
@@ -239,13 +245,11 @@ class MotionROI:
             if abs(ratio - 1.0) > 0.01:
                 ref = cv2.convertScaleAbs(self._bg, self._scaled, alpha=ratio)
         diff = _channel_max(cv2.absdiff(frame, ref))
-        if self.dark_threshold is None:
+        if self._dark_lut is None:
             _, raw = cv2.threshold(diff, self.threshold, 255, cv2.THRESH_BINARY)
         else:
             # where the room is dark a hand differs from it by fewer grey levels
-            level = _channel_max(ref).astype(np.float32) * (self.threshold / self.dark_level)
-            np.clip(level, self.dark_threshold, self.threshold, out=level)
-            raw = cv2.compare(diff.astype(np.float32), level, cv2.CMP_GT)
+            raw = cv2.compare(diff, cv2.LUT(_channel_max(ref), self._dark_lut), cv2.CMP_GT)
         moving = cv2.countNonZero(raw)
         if moving > self.reset_fraction * h * w:
             self._bg[...] = frame

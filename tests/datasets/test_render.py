@@ -11,6 +11,7 @@ from handcoach.datasets import (
     render_clip,
     render_clips,
 )
+from handcoach.datasets.sprites import blend_poses, pose_joints
 
 
 @pytest.fixture(scope="module")
@@ -46,6 +47,27 @@ def test_held_frames_and_only_those_are_drawn_in_the_gesture_pose(stream):
             assert out.pose == held and out.gesture == held
         else:
             assert out.pose not in GESTURES and out.gesture is None
+
+
+@pytest.mark.parametrize("gesture", GESTURES)
+def test_a_gesture_repeated_straight_on_relaxes_the_hand_in_between(gesture):
+    # Halfway between a pose and itself is the pose: the hand would go on showing the gesture
+    # between two holds, and the clip would annotate two segments where its pixels hold one.
+    s = GestureStream(seed=3, size=(96, 72), scene=False, effects=False)
+    s.show(gesture, 0.6, 0.5)
+    s.show(gesture, 1.5, 0.5)  # a direct transition (gap 0.4 s < max_gap)
+    relaxed = pose_joints("relaxed", s.appearance.style)
+    held = pose_joints(gesture, s.appearance.style)
+    gap = [t for t in _times(end=2.2) if 1.1 < t < 1.5]
+    assert gap
+    for t in gap:
+        out = s.render(t)
+        assert out.pose == ("via", gesture, gesture) and out.gesture is None
+        assert pose_joints(out.pose, s.appearance.style) == relaxed != held
+    # between two different gestures it stays the halfway pose, taken towards relaxed
+    other = "reward" if gesture != "reward" else "positive"
+    assert pose_joints(("via", gesture, other)) == blend_poses(
+        blend_poses(pose_joints(gesture), pose_joints(other), 0.5), pose_joints("relaxed"), 0.4)
 
 
 def test_hand_is_fully_in_view_while_held_and_absent_far_from_holds(stream):
