@@ -49,7 +49,7 @@ class RecognizerConfig:
     reuse_tolerance: float = 0.5
     """A window whose mean absolute difference from the last classified one is at most this
     (grey levels) keeps the last label: a still hand is not classified again."""
-    motion: dict = field(default_factory=lambda: {"gain": True, "dark_threshold": 12.0})
+    motion: dict = field(default_factory=lambda: {"gain": True})
     """Keyword parameters of `MotionROI`. By default with ``gain``: the background follows the
     room's light level (a lamp, a cloud, a webcam's exposure), so a light switched does not mark
     the room as moving. Measured (issue 5; `train-gestures` on 40 clips, five held-out sets, 601
@@ -57,9 +57,8 @@ class RecognizerConfig:
     threshold cross-validation picks, 3-5 points more at equal false alarms between 1 and 4 per
     minute; through the camera channel (Table 1's hand-gesture column) COACH reached 5,000 steps
     for 14 of the 15 subjects against 11. Models written before it have ``{}`` (no gain) and keep
-    it. And with ``dark_threshold`` 12: the motion threshold falls from 22 towards 12 grey levels
-    where the room is dark (a dark hand differs from a dark wall by less; `MotionROI`). Models
-    written before it have no ``dark_threshold`` and keep 22 everywhere."""
+    it. Not by default: ``dark_threshold`` (`MotionROI`; `train-gestures --dark-threshold`). On
+    renders it detects a little more, but through the camera channel it taught COACH worse."""
     edges: dict = field(default_factory=dict)
     """Keyword parameters of `ColourEdgeROI`."""
     tracker: dict = field(default_factory=dict)

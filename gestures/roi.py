@@ -166,6 +166,7 @@ class MotionROI:
         segments): 12 took detection from 80.6 % to 81.8 % at the same 2.2 false alarms per
         minute, the gestures the ROI lost from 15 to 7 (the darkest skin tones 67.7 -> 73.9 %,
         the lightest 87.6 -> 84.8 %); with a hold of 8 frames 78 % with 0.4 against 74 %.
+        Through the camera channel it taught COACH worse, so it is not the recogniser's default.
     dark_level : float, default=64
         The background level (grey levels) from which ``threshold`` applies in full.
 

@@ -82,7 +82,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dark-threshold", type=float, default=None, metavar="T",
                         help="the motion threshold falls from its 22 grey levels to T where the room is "
                              "dark (background below 64: a dark hand differs from a dark room by less); "
-                             "default 12; 22: the same threshold everywhere, as models before it")
+                             "default: 22 everywhere")
     parser.add_argument("--jitter", type=int, default=2, metavar="N",
                         help="extra hand windows per annotated frame at the box shifted and scaled a "
                              "little, as a tracker's box is (default 2; 0: the annotated box only)")

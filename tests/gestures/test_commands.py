@@ -151,12 +151,12 @@ def test_evaluate_gestures_dark_threshold_runs_and_saves_it_and_names_a_bad_valu
     from handcoach.gestures import GestureRecognizer, load_model
 
     model, before, out, printed = _evaluate_and_save(synth_model, synth_clips, tmp_path, capsys,
-                                                     "--dark-threshold", "15")
-    assert "motion threshold down to 15 grey levels" in printed and "dark threshold 15" in printed
+                                                     "--dark-threshold", "12")
+    assert "motion threshold down to 12 grey levels" in printed and "dark threshold 12" in printed
     dark = load_model(out)
-    assert synth_model.config.motion["dark_threshold"] == 12.0  # trained with the default
-    assert dark.config.motion == {**synth_model.config.motion, "dark_threshold": 15.0}
-    assert GestureRecognizer(dark).finder.motion.dark_threshold == 15.0
+    assert "dark_threshold" not in synth_model.config.motion  # not the default
+    assert dark.config.motion == {**synth_model.config.motion, "dark_threshold": 12.0}
+    assert GestureRecognizer(dark).finder.motion.dark_threshold == 12.0
     assert load_model(model).config.motion == synth_model.config.motion and model.read_bytes() == before
     assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r2"),
                  "--dark-threshold", "40"]) == 2  # above the threshold of 22 it falls from
@@ -197,7 +197,7 @@ def test_train_gestures_no_light_gain_is_saved_in_the_model_and_used_by_its_reco
     assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet",
                  "--no-light-gain"]) == 0
     m = load_model(model)
-    assert m.config.motion == {"gain": False, "dark_threshold": 12.0}
+    assert m.config.motion == {"gain": False}
     assert GestureRecognizer(m).finder.motion.gain is False
     report = tmp_path / "report"
     assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(report), "--quiet"]) == 0
@@ -209,10 +209,10 @@ def test_train_gestures_dark_threshold_is_saved_in_the_model_and_a_bad_one_write
 
     model = tmp_path / "model"
     assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet",
-                 "--dark-threshold", "22"]) == 0  # the motion threshold's own: the same everywhere
+                 "--dark-threshold", "12"]) == 0
     m = load_model(model)
-    assert m.config.motion == {"gain": True, "dark_threshold": 22.0}
-    assert GestureRecognizer(m).finder.motion.dark_threshold == 22.0
+    assert m.config.motion == {"gain": True, "dark_threshold": 12.0}
+    assert GestureRecognizer(m).finder.motion.dark_threshold == 12.0
     assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m2"), "--dark-threshold", "-1"]) == 2
     assert "'dark_threshold' parameter of MotionROI" in capsys.readouterr().err
     assert not (tmp_path / "m2").exists()

@@ -180,12 +180,10 @@ def test_a_configuration_saved_before_the_skin_setting_keeps_the_whole_tracked_b
 
 
 def test_the_default_background_follows_the_room_s_light_and_older_configurations_do_not():
-    assert RecognizerConfig().motion == {"gain": True, "dark_threshold": 12.0}
-    assert HandFinder().motion.gain is True and HandFinder().motion.dark_threshold == 12.0
+    assert RecognizerConfig().motion == {"gain": True}
+    assert HandFinder().motion.gain is True and HandFinder().motion.dark_threshold is None
     old = RecognizerConfig.from_dict({**RecognizerConfig().to_dict(), "motion": {}})  # as saved before
     assert HandFinder(old).motion.gain is False and HandFinder(old).motion.dark_threshold is None
-    lit = RecognizerConfig.from_dict({**RecognizerConfig().to_dict(), "motion": {"gain": True}})
-    assert HandFinder(lit).motion.gain is True and HandFinder(lit).motion.dark_threshold is None
 
 
 def test_a_box_scorer_reads_each_track_at_the_candidate_box_it_rates_highest(synth_clips, synth_box_model):
