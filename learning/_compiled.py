@@ -169,7 +169,8 @@ def warm_up() -> None:
 
 
 def _cache_dir() -> str:
-    return str(rbf_into._cache._cache_path)
+    """The folder of numba's disk cache for this file (numba's private attribute; a fallback)."""
+    return str(getattr(getattr(rbf_into, "_cache", None), "_cache_path", "__pycache__ beside this file"))
 
 
 def _call_both() -> None:
