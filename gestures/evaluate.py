@@ -59,7 +59,7 @@ from pathlib import Path
 import numpy as np
 
 from handcoach.gestures.pipeline import GestureRecognizer, make_decoder
-from handcoach.gestures.roi import box_iou
+from handcoach.gestures.roi import box_intersection, box_iou
 
 __all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "CNN_OPERATING_THRESHOLDS", "match_segments", "evaluate",
            "annotated_boxes", "summarise", "by_groups", "operating_points", "HOLD_FRAMES",
@@ -246,9 +246,8 @@ def _stage_row(i, last, box, threshold, none):
 
 def _coverage(a, box) -> float:
     """The fraction of ``box``'s area inside ``a`` (both ``(x, y, w, h)``)."""
-    iw = min(a[0] + a[2], box[0] + box[2]) - max(a[0], box[0])
-    ih = min(a[1] + a[3], box[1] + box[3]) - max(a[1], box[1])
-    return float(iw * ih) / float(box[2] * box[3]) if iw > 0 and ih > 0 and box[2] * box[3] > 0 else 0.0
+    area = box[2] * box[3]
+    return box_intersection(a, box) / float(area) if area > 0 else 0.0
 
 
 MISS_IOU = 0.3

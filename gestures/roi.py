@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-__all__ = ["RoiResult", "MotionROI", "ArmCut", "ColourEdgeROI", "SkinBox", "SkinHistogram", "box_iou", "boxes_about"]
+__all__ = ["RoiResult", "MotionROI", "ArmCut", "ColourEdgeROI", "SkinBox", "SkinHistogram", "box_intersection", "box_iou", "boxes_about"]
 
 
 @dataclass
@@ -57,18 +57,21 @@ def boxes_about(box, n, rng, shift, scale) -> list:
     return out
 
 
+def box_intersection(a, b) -> float:
+    """Area of the overlap of two ``(x, y, w, h)`` boxes (0 when they do not overlap)."""
+    iw = min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0])
+    ih = min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1])
+    return float(iw * ih) if iw > 0 and ih > 0 else 0.0
+
+
 def box_iou(a, b) -> float:
     """Intersection over union of two ``(x, y, w, h)`` boxes; 0 if either is None."""
     if a is None or b is None:
         return 0.0
-    ax, ay, aw, ah = a
-    bx, by, bw, bh = b
-    iw = min(ax + aw, bx + bw) - max(ax, bx)
-    ih = min(ay + ah, by + bh) - max(ay, by)
-    if iw <= 0 or ih <= 0:
+    inter = box_intersection(a, b)
+    if inter == 0.0:
         return 0.0
-    inter = iw * ih
-    return float(inter) / float(aw * ah + bw * bh - inter)
+    return inter / float(a[2] * a[3] + b[2] * b[3] - inter)
 
 
 def _check_number(value, name, owner, low, high=None, integer=False):
