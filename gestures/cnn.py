@@ -34,7 +34,7 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 
 from handcoach.gestures.classifier import ThresholdedNone
 
-__all__ = ["PixelWindow", "WindowCNN", "LAYERS", "forward", "window_inputs"]
+__all__ = ["PixelWindow", "WindowCNN", "LAYERS", "forward", "window_inputs", "view_inputs"]
 
 LAYERS = ("conv1", "conv2", "conv3", "dense", "out")
 """The network's layers; each has ``<layer>.w`` and ``<layer>.b`` in `WindowCNN.weights_`."""
@@ -73,6 +73,16 @@ def window_inputs(X, window_shape) -> np.ndarray:
     mu = (x * m).sum(axis=(1, 2), keepdims=True) / n
     sd = np.sqrt((((x - mu) ** 2) * m).sum(axis=(1, 2), keepdims=True) / n) + 5.0
     return np.stack([(x - mu) / sd * m, m], axis=1)
+
+
+def view_inputs(greys, masks) -> np.ndarray:
+    """Unblanked squares (`HandFinder.view`: grey levels and moving masks, ``(n, h, w)`` uint8)
+    -> network input ``(n, 2, h, w)`` float32: grey standardised over the whole square, and
+    the mask (1 = moving)."""
+    x = np.asarray(greys, dtype=np.float32)
+    mu = x.mean(axis=(1, 2), keepdims=True)
+    sd = x.std(axis=(1, 2), keepdims=True) + 5.0
+    return np.stack([(x - mu) / sd, (np.asarray(masks) >= 128).astype(np.float32)], axis=1)
 
 
 def _conv(x, w, b):

@@ -37,11 +37,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from handcoach.gestures.cnn import forward, weight_shapes, window_inputs
+from handcoach.gestures.cnn import forward, view_inputs, weight_shapes, window_inputs
 
-__all__ = ["BoxLocaliser", "box_targets", "apply_targets", "context_box", "fit_localiser"]
+__all__ = ["BoxLocaliser", "box_targets", "apply_targets", "context_box", "fit_localiser", "VIEWS"]
 
 N_TARGETS = 4
+
+VIEWS = ("masked", "grey")
+"""What the localiser sees of its context square: "masked", the square's moving pixels only
+(`HandFinder.window`, the background blanked, as the classifier sees a window); "grey", all of
+the square's grey levels with the moving mask beside them (`HandFinder.view`)."""
 
 
 def context_box(box, grow: float):
@@ -86,6 +91,8 @@ class BoxLocaliser:
     """Times the box is moved: each step looks again about the box the last one gave (two
     steps: 81.3 % detected with 4.2 false alarms per minute, one: 78.4 % with 4.3; the 200-clip
     CNN, issue 5)."""
+    view: str = "masked"
+    """What the network sees of the context square (`VIEWS`)."""
     feedback: bool = False
     """Fuse the moved box into the track's Kalman filter as a second measurement, so that the
     track follows the hand the localiser finds rather than the moving blob alone
@@ -99,10 +106,21 @@ class BoxLocaliser:
         return weight_shapes(tuple(self.channels), int(self.hidden), (n, n), N_TARGETS)
 
     def predict(self, windows) -> np.ndarray:
-        """`box_targets` ``(n, 4)`` of context windows ``(n, side, side)`` (uint8, 0 = background)."""
+        """`box_targets` ``(n, 4)`` of context windows: with view "masked", ``(n, side, side)``
+        uint8 (0 = background); with "grey", `HandFinder.view`'s ``(grey, mask)`` pairs."""
+        return forward(self.weights, self.inputs(windows))
+
+    def inputs(self, windows) -> np.ndarray:
+        """The network's input ``(n, 2, side, side)`` of `predict`'s ``windows``."""
         n = self.window_side
-        x = np.asarray(windows).reshape(len(windows), -1)
-        return forward(self.weights, window_inputs(x, (n, n)))
+        if self.view == "grey":
+            return view_inputs([g for g, _ in windows], [m for _, m in windows])
+        return window_inputs(np.asarray(windows).reshape(len(windows), -1), (n, n))
+
+    def context(self, finder, box):
+        """What the network sees about ``box`` on ``finder``'s last frame (None: nothing to cut)."""
+        ctx = context_box(box, self.grow)
+        return finder.view(ctx) if self.view == "grey" else finder.window(ctx, restrict=False)
 
     def refine(self, finder, tracks) -> list:
         """``[(track_id, box, window)]`` of a `HandFinder`'s last frame with every box moved to
@@ -111,7 +129,7 @@ class BoxLocaliser:
         filter too."""
         boxes = [box for _, box, _ in tracks]
         for _ in range(self.steps):
-            ctx = [finder.window(context_box(box, self.grow), restrict=False) for box in boxes]
+            ctx = [self.context(finder, box) for box in boxes]
             ok = [k for k, w in enumerate(ctx) if w is not None]
             if not ok:
                 break
@@ -127,21 +145,24 @@ class BoxLocaliser:
         return out
 
 
-def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=print, steps: int = 2) -> BoxLocaliser:
+def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=print, steps: int = 2,
+                  view: str = "masked") -> BoxLocaliser:
     """Train a `BoxLocaliser` on the clips with annotated boxes (``config``: a `TrainConfig`).
 
     Its examples are, on every ``frame_step``-th frame of a segment with an annotated box, the
     context windows of the tracker's boxes that overlap the hand box by IoU > 0.15 and of 4
     boxes about the hand box (centre moved by up to 0.35 of its sides, sides scaled by up to
     ``exp(+-0.5)``: about the spread of the tracker's boxes), each with `box_targets`. The
-    hand's colour model is taught as `train_model`'s cut teaches it. ``steps``: the trained
-    localiser's `BoxLocaliser.steps`. Needs PyTorch.
+    hand's colour model is taught as `train_model`'s cut teaches it. ``steps`` and ``view``:
+    the trained localiser's `BoxLocaliser.steps` and `BoxLocaliser.view`. Needs PyTorch.
 
     Raises
     ------
     ValueError
-        If no clip has annotated boxes on its segments' frames.
+        If no clip has annotated boxes on its segments' frames, or ``view`` is not in `VIEWS`.
     """
+    if view not in VIEWS:
+        raise ValueError(f"fit_localiser: view must be one of {VIEWS}. Got {view!r} instead.")
     from handcoach.gestures.cnn import TORCH_MISSING
     from handcoach.gestures.pipeline import HandFinder
     from handcoach.gestures.roi import box_iou, boxes_about
@@ -153,8 +174,8 @@ def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=pr
         raise ImportError(TORCH_MISSING.replace("--classifier cnn", "--localiser")) from None
     from handcoach.gestures import _cnn_torch
 
-    grow = BoxLocaliser.grow
     side = config.recognizer.window_side
+    loc = BoxLocaliser(weights={}, window_side=side, steps=steps, view=view)
     rng = np.random.default_rng(config.seed + 11)
     wins, boxes, hands = [], [], []
     finder = HandFinder(config.recognizer)
@@ -168,21 +189,20 @@ def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=pr
         if i % config.frame_step:
             continue
         for b in near + boxes_about(gt, 4, rng, 0.35, 0.5):
-            win = finder.window(context_box(b, grow), restrict=False)
+            win = loc.context(finder, b)
             if win is not None:
-                wins.append(win.copy())
+                wins.append(win)
                 boxes.append(b)
                 hands.append(gt)
     if not wins:
         raise ValueError("fit_localiser: no clip has annotated hand boxes on its segments' frames "
                          "(the localiser learns where the annotated box is).")
-    inputs = window_inputs(np.stack(wins).reshape(len(wins), -1), (side, side))
+    inputs = loc.inputs(wins)
     targets = box_targets(boxes, hands)
-    loc = BoxLocaliser(weights={}, window_side=side, steps=steps)
     weights, losses = _cnn_torch.train_regression(inputs, targets, tuple(loc.channels), int(loc.hidden),
                                                   epochs=epochs, seed=config.seed, progress=progress,
                                                   torch=torch)
     loc.weights = weights
     loc.info = {"examples": int(len(wins)), "epochs": int(epochs), "losses": [float(v) for v in losses]}
-    log(f"localiser: {len(wins)} context windows, {epochs} epochs, loss {losses[0]:.4f} -> {losses[-1]:.4f}")
+    log(f"localiser ({view}): {len(wins)} context windows, {epochs} epochs, loss {losses[0]:.4f} -> {losses[-1]:.4f}")
     return loc

@@ -109,7 +109,7 @@ def save_model(model: GestureModel, path) -> Path:
     if loc is not None:
         header["localiser"] = {"channels": [int(c) for c in loc.channels], "hidden": int(loc.hidden),
                                "window_side": int(loc.window_side), "grow": float(loc.grow), "steps": int(loc.steps),
-                               "feedback": bool(loc.feedback), "info": loc.info}
+                               "view": str(loc.view), "feedback": bool(loc.feedback), "info": loc.info}
     arrays = {
         "header": np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8),
         **weights,
@@ -186,7 +186,7 @@ def load_model(path) -> GestureModel:
 
 def _load_localiser(path, header, arrays):
     """The `BoxLocaliser` of a model file, or None when it has none."""
-    from handcoach.gestures.localiser import BoxLocaliser
+    from handcoach.gestures.localiser import VIEWS, BoxLocaliser
 
     if "localiser" not in header:
         return None
@@ -196,7 +196,10 @@ def _load_localiser(path, header, arrays):
                            window_side=int(lp["window_side"]), grow=float(lp["grow"]),
                            steps=int(lp.get("steps", 1)),  # files from before the setting: one step
                            feedback=lp.get("feedback", False),  # and no feedback
+                           view=lp.get("view", "masked"),  # and the masked view
                            info=dict(lp.get("info", {})))
+        if loc.view not in VIEWS:
+            raise ValueError(f"'view' must be one of {list(VIEWS)}; got {loc.view!r}")
         if not isinstance(loc.feedback, bool):
             raise ValueError(f"'feedback' must be true or false; got {loc.feedback!r}")
         if (len(loc.channels) != 3 or min(loc.channels + (loc.hidden, loc.window_side, loc.steps)) < 1

@@ -372,6 +372,24 @@ class HandFinder:
         ``restrict``: keep only the moving pixels inside ``box`` itself — the paper's moving
         edges intersected with the filtered box (the pipeline); False keeps every moving pixel
         of the square (training windows cut at annotated boxes)."""
+        cut = self._cut(box, restrict, self.config.mask_background)
+        if cut is None:
+            return None
+        win, m = cut
+        if m is None:
+            return win
+        np.maximum(win, 1, out=win)
+        win[m < 128] = 0
+        return win
+
+    def view(self, box) -> tuple[np.ndarray, np.ndarray] | None:
+        """The square `window` cuts for ``box`` (``restrict=False``) without blanking: its grey
+        levels and the moving mask (uint8, 255 = moving), both ``window_side`` pixels a side —
+        what the localiser sees with ``view="grey"``, where a hand that hardly moved against
+        its background is still drawn."""
+        return self._cut(box, False, True)
+
+    def _cut(self, box, restrict, with_mask):
         if self._frame is None or box is None:
             return None
         c = self.config
@@ -386,9 +404,8 @@ class HandFinder:
         grey = crop if crop.ndim == 2 else cv2.cvtColor(crop, cv2.COLOR_BGR2GRAY)
         n = c.window_side
         win = cv2.resize(grey, (n, n), interpolation=cv2.INTER_AREA)
-        if not c.mask_background:
-            return win
-        np.maximum(win, 1, out=win)
+        if not with_mask:
+            return win, None
         k = self._scale
         ms = max(1, int(round(s * k)))
         m = _crop_padded(self._moving, int(round(x0 * k)), int(round(y0 * k)), ms)
@@ -402,8 +419,7 @@ class HandFinder:
             m[:, max(bx1, 0):] = 0
             m[:max(by0, 0), :] = 0
             m[max(by1, 0):, :] = 0
-        win[m < 128] = 0
-        return win
+        return win, m
 
 
 def _crop_padded(img, x0, y0, s):

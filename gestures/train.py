@@ -117,6 +117,9 @@ class TrainConfig:
     """The localiser's training epochs."""
     localiser_steps: int = 2
     """`BoxLocaliser.steps` of the localiser fitted."""
+    localiser_view: str = "masked"
+    """`BoxLocaliser.view` of the localiser fitted: "masked" (the context square's moving
+    pixels) or "grey" (all its grey levels and the moving mask)."""
     seed: int = 0
     """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
     classifier: str = "svm"
@@ -149,6 +152,9 @@ class TrainConfig:
             raise ValueError("The 'threshold_grid' field of TrainConfig must hold at least one threshold.")
         if self.classifier not in ("svm", "cnn"):
             raise ValueError(f"The 'classifier' field of TrainConfig must be 'svm' or 'cnn'. Got {self.classifier!r} instead.")
+        if self.localiser_view not in ("masked", "grey"):
+            raise ValueError(f"The 'localiser_view' field of TrainConfig must be 'masked' or 'grey'. "
+                             f"Got {self.localiser_view!r} instead.")
         if not isinstance(self.localiser, bool):
             raise ValueError(f"The 'localiser' field of TrainConfig must be True or False. Got {self.localiser!r} instead.")
         if not isinstance(self.box_choice, bool):
@@ -354,7 +360,10 @@ class WindowCache:
 
             for module in (cnn, localiser_module):
                 h.update(Path(inspect.getfile(module)).read_bytes())
-            h.update(json.dumps([localiser.grow, localiser.window_side, localiser.steps]).encode())
+            settings = [localiser.grow, localiser.window_side, localiser.steps]
+            if localiser.view != "masked":  # the keys of windows cut before the setting stay as they were
+                settings.append(localiser.view)
+            h.update(json.dumps(settings).encode())
             for name in sorted(localiser.weights):
                 h.update(name.encode() + np.ascontiguousarray(localiser.weights[name]).tobytes())
         return h.hexdigest()
@@ -479,7 +488,7 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         from handcoach.gestures.localiser import fit_localiser
 
         localiser = fit_localiser(clips, config, progress=progress, epochs=config.localiser_epochs, log=log,
-                                  steps=config.localiser_steps)
+                                  steps=config.localiser_steps, view=config.localiser_view)
     total = sum(c.n_frames for c in clips)
     with tqdm(total=total, desc="windows", unit="frame", disable=not progress) as bar:
         collected = _collect(clips, config, progress=bar, cache=cache, workers=workers, localiser=localiser)

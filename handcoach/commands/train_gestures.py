@@ -105,6 +105,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--localiser-steps", type=int, default=None, metavar="N",
                         help="times the localiser moves a box, each time looking about the box it gave "
                              "(default 2: on held-out renders 3 points more than 1 with the 200-clip CNN)")
+    parser.add_argument("--localiser-view", choices=("masked", "grey"), default=None,
+                        help="what the localiser sees of the square about a track: its moving pixels "
+                             "(masked, the default) or all its grey levels beside the moving mask (grey)")
     parser.add_argument("--localiser-epochs", type=int, default=None, metavar="N",
                         help="passes over the localiser's training windows (default 8)")
     parser.add_argument("--classifier", choices=("svm", "cnn"), default="svm",
@@ -174,6 +177,10 @@ def run(args) -> int:
     localiser = {}
     if args.localiser_for is not None:
         return _localiser_for(args, clips)
+    if args.localiser_view is not None:
+        if not args.localiser:
+            raise ValueError("--localiser-view is a setting of --localiser.")
+        localiser["localiser_view"] = args.localiser_view
     for setting in ("epochs", "steps"):
         v = getattr(args, f"localiser_{setting}")
         if v is not None:
@@ -268,7 +275,9 @@ def _localiser_for(args, clips) -> int:
     except ImportError:
         raise ValueError(TORCH_MISSING.replace("--classifier cnn", "--localiser-for")) from None
     config = TrainConfig(recognizer=model.config, frame_step=args.frame_step, seed=args.seed)
-    model = replace(model, localiser=fit_localiser(clips, config, progress=not args.quiet, epochs=epochs, steps=steps),
+    view = "masked" if args.localiser_view is None else args.localiser_view
+    model = replace(model, localiser=fit_localiser(clips, config, progress=not args.quiet, epochs=epochs, steps=steps,
+                                                   view=view),
                     info={**model.info, "localiser_clips": [str(c.path) for c in clips]})
     save_model(model, args.output)
     print(f"wrote {args.output} ({args.localiser_for} with a localiser)")

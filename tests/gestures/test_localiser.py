@@ -14,11 +14,11 @@ from handcoach.gestures.roi import box_iou
 from test_model_io import _rewrite_arrays
 
 
-def _constant_localiser(target, side=48, channels=(4, 4, 8), hidden=8, steps=1, feedback=False):
+def _constant_localiser(target, side=48, channels=(4, 4, 8), hidden=8, steps=1, feedback=False, view="masked"):
     """A localiser whose network outputs ``target`` whatever it sees (all weights zero but the
     output bias)."""
     loc = BoxLocaliser(weights={}, channels=channels, hidden=hidden, window_side=side, steps=steps,
-                       feedback=feedback)
+                       feedback=feedback, view=view)
     loc.weights = {k: np.zeros(s, np.float32) for k, s in loc.shapes().items()}
     loc.weights["out.b"] = np.asarray(target, np.float32)
     return loc
@@ -150,10 +150,12 @@ def test_fitting_a_localiser_without_pytorch_says_how_to_install_it(synth_clips,
         fit_localiser(list_clips(synth_clips), TrainConfig())
 
 
-def test_a_trained_localiser_moves_displaced_boxes_towards_the_hand(synth_clips):
+@pytest.mark.parametrize("view", ["masked", "grey"])
+def test_a_trained_localiser_moves_displaced_boxes_towards_the_hand(synth_clips, view):
     pytest.importorskip("torch")
     clips = list_clips(synth_clips)
-    loc = fit_localiser(clips, TrainConfig(), epochs=6, log=lambda *a: None)
+    loc = fit_localiser(clips, TrainConfig(), epochs=6, log=lambda *a: None, view=view)
+    assert loc.view == view
     assert loc.info["examples"] > 200 and loc.info["losses"][-1] < loc.info["losses"][0]
     # boxes off the annotated hand box, on a clip of the training set: moved, they overlap it more
     rng = np.random.default_rng(3)
@@ -241,3 +243,69 @@ def test_the_feedback_setting_is_saved_and_an_old_file_reads_without_it(synth_mo
     _rewrite_arrays(path, set_feedback("yes"))
     with pytest.raises(ValueError, match="damaged gesture model.*'feedback' must be true or false.*yes"):
         load_model(path)
+
+
+def test_the_grey_view_is_the_square_the_window_blanks_with_its_moving_mask(synth_clips):
+    clip = next(c for c in list_clips(synth_clips) if c.annotation.segments)
+    finder = HandFinder()
+    seen = 0
+    for i, t, frame in clip.frames():
+        obs = finder(frame, t)
+        for _, box, _ in obs.tracks:
+            grey, mask = finder.view(box)
+            win = finder.window(box, restrict=False)
+            assert grey.shape == mask.shape == win.shape and grey.dtype == mask.dtype == np.uint8
+            moving = win > 0
+            np.testing.assert_array_equal(moving, mask >= 128)
+            np.testing.assert_array_equal(win[moving], np.maximum(grey[moving], 1))
+            # the blanked pixels are still drawn in the view: the background is not all zero there
+            seen += int(np.any(grey[~moving] > 0))
+        if i > 80:
+            break
+    assert seen > 10
+
+
+def test_a_grey_localiser_reads_the_view_and_its_setting_is_saved(synth_clips, synth_model, tmp_path):
+    import json
+
+    clip = next(c for c in list_clips(synth_clips) if c.annotation.segments)
+    finder = HandFinder()
+    loc = _constant_localiser([0.1, 0.0, np.log(0.8), np.log(0.8)], view="grey")
+    loc.weights["conv1.w"][:] = 0.1  # the input reaches the output through the layers
+    refined = 0
+    for i, t, frame in clip.frames():
+        obs = finder(frame, t)
+        for _, box, _ in obs.tracks:
+            ctx = loc.context(finder, box)
+            grey, mask = finder.view(context_box(box, loc.grow))
+            np.testing.assert_array_equal(ctx[0], grey)
+            x = loc.inputs([ctx])
+            assert x.shape == (1, 2, 48, 48)
+            np.testing.assert_array_equal(x[0, 1], (mask >= 128).astype(np.float32))
+            assert abs(float(x[0, 0].mean())) < 1e-4  # grey standardised over the whole square
+        refined += len(loc.refine(finder, obs.tracks))
+        if i > 40:
+            break
+    assert refined > 5
+    path = save_model(dataclasses.replace(synth_model, localiser=loc), tmp_path / "model")
+    assert load_model(path).localiser.view == "grey"
+
+    def set_view(value):
+        def edit(arrays):
+            header = json.loads(arrays["header"].tobytes().decode("utf-8"))
+            if value is None:
+                del header["localiser"]["view"]
+            else:
+                header["localiser"]["view"] = value
+            arrays["header"] = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
+        return edit
+
+    _rewrite_arrays(path, set_view("colour"))
+    with pytest.raises(ValueError, match="model.*damaged gesture model.*'view'.*'colour'"):
+        load_model(path)
+    _rewrite_arrays(path, set_view(None))  # a file from before the setting: the masked view
+    assert load_model(path).localiser.view == "masked"
+    with pytest.raises(ValueError, match="view must be one of"):
+        fit_localiser(list_clips(synth_clips), TrainConfig(), view="colour")
+    with pytest.raises(ValueError, match="localiser_view"):
+        TrainConfig(localiser_view="colour")
