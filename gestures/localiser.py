@@ -204,5 +204,5 @@ def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=pr
                                                   torch=torch)
     loc.weights = weights
     loc.info = {"examples": int(len(wins)), "epochs": int(epochs), "losses": [float(v) for v in losses]}
-    log(f"localiser ({view}): {len(wins)} context windows, {epochs} epochs, loss {losses[0]:.4f} -> {losses[-1]:.4f}")
+    log(f"localiser: {len(wins)} context windows ({view} view), {epochs} epochs, loss {losses[0]:.4f} -> {losses[-1]:.4f}")
     return loc

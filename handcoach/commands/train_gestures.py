@@ -102,6 +102,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "MODEL with it to -o; MODEL's classifier is kept as it is, reading every track "
                              "at the box the localiser gives (--frame-step, --seed, --localiser-epochs and "
                              "--localiser-steps apply)")
+    parser.add_argument("--localiser-from", type=Path, default=None, metavar="MODEL",
+                        help="cut and read every track's window through the localiser of MODEL (one "
+                             "fitted by --localiser or --localiser-for, with the same recogniser settings "
+                             "as this training's) and keep it in the model: no new fit")
     parser.add_argument("--localiser-steps", type=int, default=None, metavar="N",
                         help="times the localiser moves a box, each time looking about the box it gave "
                              "(default 2: on held-out renders 3 points more than 1 with the 200-clip CNN)")
@@ -177,6 +181,14 @@ def run(args) -> int:
     localiser = {}
     if args.localiser_for is not None:
         return _localiser_for(args, clips)
+    reuse = None
+    if args.localiser_from is not None:
+        if args.localiser:
+            raise ValueError("--localiser fits a new localiser and --localiser-from reuses one: give one of them.")
+        if any(getattr(args, f"localiser_{s}") is not None for s in ("view", "epochs", "steps")):
+            raise ValueError("--localiser-view, --localiser-epochs and --localiser-steps are settings of a new "
+                             "fit; --localiser-from reuses a fitted localiser as it is.")
+        reuse = _reused_localiser(args.localiser_from, recognizer)
     if args.localiser_view is not None:
         if not args.localiser:
             raise ValueError("--localiser-view is a setting of --localiser.")
@@ -236,7 +248,7 @@ def run(args) -> int:
         raise ValueError(f"{work}: is a file; --work takes a folder (of cut windows and checkpoints).")
     if work.is_dir() and any(work.iterdir()):
         print(f"{work}: reusing the windows and checkpoints of an earlier run")
-    model = train_model(clips, config, progress=not args.quiet, work=work, workers=args.workers)
+    model = train_model(clips, config, progress=not args.quiet, work=work, workers=args.workers, localiser=reuse)
     counts = model.info.get("clip_windows", [])
     k = 0
     for folder, cs in per_folder:
@@ -252,6 +264,24 @@ def run(args) -> int:
     else:
         print(f"kept the cut windows in {work / 'windows'} (for the next train-gestures --work {work})")
     return 0
+
+
+def _reused_localiser(path, recognizer):
+    """The localiser of the model at ``path`` for a training with ``recognizer``'s settings."""
+    from handcoach.gestures import load_model
+
+    source = load_model(path)
+    if source.localiser is None:
+        raise ValueError(f"--localiser-from: {path} has no box localiser (train one with --localiser or --localiser-for).")
+    ours, theirs = recognizer.to_dict(), source.config.to_dict()
+    # the stages that find and cut the hand (the decoder's settings do not change a window)
+    differ = sorted(k for k in set(ours) | set(theirs) - {"decoder", "per_track_holds"} if ours.get(k) != theirs.get(k))
+    if differ:
+        raise ValueError(f"--localiser-from: {path}'s localiser was fitted with other recogniser settings "
+                         f"({', '.join(differ)}: {', '.join(f'{theirs.get(k)!r}' for k in differ)} there, "
+                         f"{', '.join(f'{ours.get(k)!r}' for k in differ)} here); train with the same "
+                         "options as that model (e.g. --dark-threshold).")
+    return source.localiser
 
 
 def _localiser_for(args, clips) -> int:

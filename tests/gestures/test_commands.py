@@ -1,5 +1,6 @@
 import json
 
+import numpy as np
 import pytest
 
 from handcoach.cli import main
@@ -244,6 +245,39 @@ def test_train_gestures_localiser_without_pytorch_says_how_to_install_it_and_wri
 def test_train_gestures_localiser_epochs_is_refused_without_the_localiser(synth_clips, tmp_path, capsys):
     assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--localiser-epochs", "3"]) == 2
     assert "--localiser-epochs is a setting of --localiser" in capsys.readouterr().err
+
+
+def test_train_gestures_localiser_from_cuts_through_another_models_localiser_and_keeps_it(synth_clips, synth_model,
+                                                                                          tmp_path, capsys):
+    import dataclasses
+
+    from handcoach.gestures import load_model, save_model
+    from test_localiser import _constant_localiser
+
+    loc = _constant_localiser([0.1, 0.0, np.log(0.9), np.log(0.9)], view="grey")
+    source = save_model(dataclasses.replace(synth_model, localiser=loc), tmp_path / "source")
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--quiet", "--localiser-from", str(source),
+                 "--threshold", "0", "--C", "0.1"]) == 0
+    back = load_model(model).localiser
+    assert back.view == "grey"
+    for k, v in loc.weights.items():
+        np.testing.assert_array_equal(back.weights[k], v)
+    capsys.readouterr()
+    # fitted with other stage settings: named, nothing written
+    other = tmp_path / "other"
+    assert main(["train-gestures", str(synth_clips), "-o", str(other), "--quiet", "--localiser-from", str(source),
+                 "--dark-threshold", "12", "--threshold", "0", "--C", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "other recogniser settings (motion" in err and "--dark-threshold" in err
+    assert not other.exists()
+    plain = save_model(synth_model, tmp_path / "plain")
+    assert main(["train-gestures", str(synth_clips), "-o", str(other), "--localiser-from", str(plain)]) == 2
+    assert f"{plain} has no box localiser" in capsys.readouterr().err
+    assert main(["train-gestures", str(synth_clips), "-o", str(other), "--localiser-from", str(source),
+                 "--localiser"]) == 2
+    assert "give one of them" in capsys.readouterr().err
+    assert not other.exists()
 
 
 def test_train_gestures_localiser_writes_a_model_that_carries_it(synth_clips, tmp_path, capsys):
