@@ -72,7 +72,7 @@ OPERATING_THRESHOLDS = (-0.25, 0.0, 0.25, 0.375, 0.5, 0.625, 0.75, 0.875, 1.0, 1
 """The "none" thresholds of the operating points (the model's own is added)."""
 CNN_OPERATING_THRESHOLDS = (0.0, 2.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 12.0, 14.0)
 """Those of a CNN model (`WindowCNN`: a gesture's logit minus the none logit)."""
-HOLD_FRAMES = (3, 4, 6, 8)
+HOLD_FRAMES = (3, 4, 6, 8, 10, 12)
 """The hold lengths (the decoder's ``k``, frames) of the operating points' other curves (the
 model's own is added)."""
 
@@ -571,7 +571,7 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
         thr = report["model"]["threshold"]
         log(f"at other hold lengths k (at the model's threshold {thr:g}; replayed, "
             f"report.md has every threshold): "
-            + ", ".join(f"k = {p['k']}: {_point(p).split(' ', 1)[1]}" for p in report["hold_points"]
+            + ", ".join(f"k = {p['k']}: {_point(p).split(' ', 1)[1]}{_latency(p)}" for p in report["hold_points"]
                         if p["threshold"] == thr))
     for key in by_split:
         for val, r in conditions[key].items():
@@ -600,6 +600,11 @@ def _point(p) -> str:
     det, fa = p["mean_detection_rate"], p["false_alarms_per_minute"]
     return (f"{p['threshold']:g}{'*' if p['model'] else ''} {'-' if det is None else f'{100 * det:.0f} %'}"
             f" / {'-' if fa is None else f'{fa:.1f}'}")
+
+
+def _latency(p) -> str:
+    lat = p["latency_median_s"]
+    return "" if lat is None else f" ({lat:.2f} s)"
 
 
 def headline(report) -> str:
@@ -741,6 +746,9 @@ def _markdown(r) -> str:
                     cells.append("" if p is None else f"{pct(p['mean_detection_rate'])} / "
                                  f"{num(p['false_alarms_per_minute'], '{:.2f}')}")
                 lines.append(f"| {thr:g} | " + " | ".join(cells) + " |")
+            thr = r["model"]["threshold"]
+            lat = [f"k = {k}: {num(at[(k, thr)]['latency_median_s'], '{:.2f}')} s" for k in ks if (k, thr) in at]
+            lines += ["", f"Median latency at the model's threshold ({thr:g}): " + ", ".join(lat) + "."]
         lines += ["", "![operating points](operating.png)"]
     lines += ["", "![confusion](confusion.png)", ""]
     return "\n".join(lines)

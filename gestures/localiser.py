@@ -30,6 +30,16 @@ through a localiser of the same 40 clips gained nothing (67.9 % / 9.5 against 66
 without cutting their training windows through it doubled their false alarms (a script's
 localiser: 68.6 % / 19.9). Two steps cost the CNN's pipeline about 45 % of its speed (107
 frames/s at 320x240 against 192, `benchmarks/bench_gestures.py`).
+
+What it sees (`BoxLocaliser.view`, ``train-gestures --localiser-view``): by default the context
+square's moving pixels, the rest blanked ("masked"), as the classifier sees a window; with
+"grey" all of the square's grey levels beside the moving mask, so that a hand that hardly differs
+from its background (a dark hand in a dark room) is still drawn. Fitted on renderer 3's 200
+clips with `--dark-threshold 12` and added to the 40-clip SVMs trained with it (issue 5: five
+held-out sets, 245 segments), the tracking IoU went from 0.50 without a localiser to 0.56
+(masked) and 0.57 (grey): 72.9 % detected with 18.5 false alarms per minute against 74.1 % with
+19.1 (68.1 % with 8.6 without a localiser; the SVMs were not cut through it, hence the false
+alarms), about the same.
 """
 from __future__ import annotations
 

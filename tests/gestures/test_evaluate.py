@@ -203,7 +203,14 @@ def test_the_hold_points_at_another_k_are_what_a_run_with_that_k_gives(synth_cli
     assert run8["latency_median_s"] > report["latency_median_s"]  # k matters: holds start later
     back = [p for p in run8["hold_points"] if p["k"] == own_k and p["threshold"] == thr][0]
     assert back["mean_detection_rate"] == report["mean_detection_rate"]
-    assert "at other hold lengths" in (tmp_path / "r" / "report.md").read_text()
+    md = (tmp_path / "r" / "report.md").read_text()
+    assert "at other hold lengths" in md
+    # each hold length's median latency at the model's threshold, as the replay measured it
+    line = next(ln for ln in md.splitlines() if ln.startswith("Median latency at the model's threshold"))
+    at = {p["k"]: p for p in report["hold_points"] if p["threshold"] == thr}
+    for k in HOLD_FRAMES:
+        lat = report["latency_median_s"] if k == own_k else at[k]["latency_median_s"]
+        assert f"k = {k}: {lat:.2f} s" in line
 
 
 def test_a_threshold_above_every_score_holds_nothing(synth_clips, synth_model):
