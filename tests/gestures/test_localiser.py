@@ -24,6 +24,21 @@ def _constant_localiser(target, side=48, channels=(4, 4, 8), hidden=8, steps=1, 
     return loc
 
 
+def _set_localiser_setting(name, value):
+    """An edit for `_rewrite_arrays`: the model header's localiser setting ``name`` set to
+    ``value`` (None: removed, as in a file from before the setting)."""
+    import json
+
+    def edit(arrays):
+        header = json.loads(arrays["header"].tobytes().decode("utf-8"))
+        if value is None:
+            del header["localiser"][name]
+        else:
+            header["localiser"][name] = value
+        arrays["header"] = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
+    return edit
+
+
 def test_targets_describe_the_hand_box_relative_to_the_box_and_apply_back_to_it():
     rng = np.random.default_rng(0)
     boxes = np.column_stack([rng.uniform(0, 100, (50, 2)), rng.uniform(5, 60, (50, 2))])
@@ -180,17 +195,10 @@ def test_a_trained_localiser_moves_displaced_boxes_towards_the_hand(synth_clips,
 
 
 def test_a_model_file_from_before_the_steps_setting_reads_as_one_step(synth_model, tmp_path):
-    import json
-
     path = save_model(dataclasses.replace(synth_model, localiser=_constant_localiser([0, 0, 0, 0], steps=2)),
                       tmp_path / "model")
 
-    def drop_steps(arrays):
-        header = json.loads(arrays["header"].tobytes().decode("utf-8"))
-        del header["localiser"]["steps"]
-        arrays["header"] = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
-
-    _rewrite_arrays(path, drop_steps)
+    _rewrite_arrays(path, _set_localiser_setting("steps", None))
     assert load_model(path).localiser.steps == 1
 
 
@@ -222,25 +230,13 @@ def test_with_feedback_each_track_follows_the_box_the_localiser_gives(synth_clip
 
 
 def test_the_feedback_setting_is_saved_and_an_old_file_reads_without_it(synth_model, tmp_path):
-    import json
-
     path = save_model(dataclasses.replace(synth_model, localiser=_constant_localiser([0, 0, 0, 0], feedback=True)),
                       tmp_path / "model")
     assert load_model(path).localiser.feedback is True
 
-    def set_feedback(value):
-        def edit(arrays):
-            header = json.loads(arrays["header"].tobytes().decode("utf-8"))
-            if value is None:
-                del header["localiser"]["feedback"]
-            else:
-                header["localiser"]["feedback"] = value
-            arrays["header"] = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
-        return edit
-
-    _rewrite_arrays(path, set_feedback(None))
+    _rewrite_arrays(path, _set_localiser_setting("feedback", None))
     assert load_model(path).localiser.feedback is False
-    _rewrite_arrays(path, set_feedback("yes"))
+    _rewrite_arrays(path, _set_localiser_setting("feedback", "yes"))
     with pytest.raises(ValueError, match="damaged gesture model.*'feedback' must be true or false.*yes"):
         load_model(path)
 
@@ -266,8 +262,6 @@ def test_the_grey_view_is_the_square_the_window_blanks_with_its_moving_mask(synt
 
 
 def test_a_grey_localiser_reads_the_view_and_its_setting_is_saved(synth_clips, synth_model, tmp_path):
-    import json
-
     clip = next(c for c in list_clips(synth_clips) if c.annotation.segments)
     finder = HandFinder()
     loc = _constant_localiser([0.1, 0.0, np.log(0.8), np.log(0.8)], view="grey")
@@ -290,20 +284,10 @@ def test_a_grey_localiser_reads_the_view_and_its_setting_is_saved(synth_clips, s
     path = save_model(dataclasses.replace(synth_model, localiser=loc), tmp_path / "model")
     assert load_model(path).localiser.view == "grey"
 
-    def set_view(value):
-        def edit(arrays):
-            header = json.loads(arrays["header"].tobytes().decode("utf-8"))
-            if value is None:
-                del header["localiser"]["view"]
-            else:
-                header["localiser"]["view"] = value
-            arrays["header"] = np.frombuffer(json.dumps(header).encode("utf-8"), dtype=np.uint8)
-        return edit
-
-    _rewrite_arrays(path, set_view("colour"))
+    _rewrite_arrays(path, _set_localiser_setting("view", "colour"))
     with pytest.raises(ValueError, match="model.*damaged gesture model.*'view'.*'colour'"):
         load_model(path)
-    _rewrite_arrays(path, set_view(None))  # a file from before the setting: the masked view
+    _rewrite_arrays(path, _set_localiser_setting("view", None))  # a file from before the setting: the masked view
     assert load_model(path).localiser.view == "masked"
     with pytest.raises(ValueError, match="view must be one of"):
         fit_localiser(list_clips(synth_clips), TrainConfig(), view="colour")
