@@ -360,10 +360,7 @@ class WindowCache:
 
             for module in (cnn, localiser_module):
                 h.update(Path(inspect.getfile(module)).read_bytes())
-            settings = [localiser.grow, localiser.window_side, localiser.steps]
-            if localiser.view != "masked":  # the keys of windows cut before the setting stay as they were
-                settings.append(localiser.view)
-            h.update(json.dumps(settings).encode())
+            h.update(json.dumps([localiser.grow, localiser.window_side, localiser.steps, localiser.view]).encode())
             for name in sorted(localiser.weights):
                 h.update(name.encode() + np.ascontiguousarray(localiser.weights[name]).tobytes())
         return h.hexdigest()

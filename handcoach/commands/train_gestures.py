@@ -275,7 +275,7 @@ def _reused_localiser(path, recognizer):
         raise ValueError(f"--localiser-from: {path} has no box localiser (train one with --localiser or --localiser-for).")
     ours, theirs = recognizer.to_dict(), source.config.to_dict()
     # the stages that find and cut the hand (the decoder's settings do not change a window)
-    differ = sorted(k for k in set(ours) | set(theirs) - {"decoder", "per_track_holds"} if ours.get(k) != theirs.get(k))
+    differ = sorted(k for k in (set(ours) | set(theirs)) - {"decoder", "per_track_holds"} if ours.get(k) != theirs.get(k))
     if differ:
         raise ValueError(f"--localiser-from: {path}'s localiser was fitted with other recogniser settings "
                          f"({', '.join(differ)}: {', '.join(f'{theirs.get(k)!r}' for k in differ)} there, "

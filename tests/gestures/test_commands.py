@@ -263,6 +263,10 @@ def test_train_gestures_localiser_from_cuts_through_another_models_localiser_and
     assert back.view == "grey"
     for k, v in loc.weights.items():
         np.testing.assert_array_equal(back.weights[k], v)
+    # another hold decoder cuts the same windows: accepted
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "k6"), "--quiet", "--localiser-from",
+                 str(source), "--k", "6", "--threshold", "0", "--C", "0.1"]) == 0
+    assert load_model(tmp_path / "k6").localiser.view == "grey"
     capsys.readouterr()
     # fitted with other stage settings: named, nothing written
     other = tmp_path / "other"
