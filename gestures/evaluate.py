@@ -38,6 +38,11 @@ longer hold was the better way to be strict: the 40-clip SVMs at k = 8 and thres
 detected 49.3 % with 0.63 false alarms per minute, at k = 4 and 1.25 30.4 % with as many; the
 200-clip CNN with its localiser 73.8 % with 0.45 at k = 8 and 9 against 63.1 % with 0.72 at k =
 4 and 14 — for 2 frames more latency per 2 of ``k`` (median 0.10, 0.16, 0.23 s at k = 4, 6, 8).
+Holds of 10 and 12 frames are replayed too, and each hold length's median latency is printed
+and in ``report.md``: the 200-clip CNN trained on renderer 3's clips, at k = 10 and threshold 4
+(the point a sixth set chose: the most detections with at most 0.5 false alarms per minute and
+a median latency of at most 0.3 s), detected 85.3 % with 0.63 false alarms per minute in a run
+(the replay: 84.4 % with 0.45), median latency 0.30 s.
 
 On clips with annotated boxes, the figures at the annotated boxes as well (`annotated_boxes`):
 the classifier reads the window at each frame's annotated box and a decoder of the model's
