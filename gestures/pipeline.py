@@ -385,11 +385,13 @@ class HandFinder:
     def view(self, box) -> tuple[np.ndarray, np.ndarray] | None:
         """The square `window` cuts for ``box`` (``restrict=False``) without blanking: its grey
         levels and the moving mask (uint8, 255 = moving), both ``window_side`` pixels a side —
-        what the localiser sees with ``view="grey"``, where a hand that hardly moved against
-        its background is still drawn."""
+        what the localiser sees with ``view="grey"``, where a hand that hardly differs from its
+        background is still drawn."""
         return self._cut(box, False, True)
 
     def _cut(self, box, restrict, with_mask):
+        """``(grey window, moving mask or None)`` of ``box`` on the last frame (None: no frame or
+        a box under 2 pixels); the mask restricted to ``box`` itself if ``restrict``."""
         if self._frame is None or box is None:
             return None
         c = self.config
