@@ -36,6 +36,7 @@ from sklearn.model_selection import GroupKFold
 
 from handcoach.gestures.classifier import GestureSVMs
 from handcoach.gestures.descriptor import LBPTransformer
+from handcoach.gestures.localiser import VIEWS
 from handcoach.gestures.model_io import GestureModel
 from handcoach.gestures.pipeline import HandFinder, RecognizerConfig
 from handcoach.gestures.roi import box_iou, boxes_about
@@ -152,8 +153,8 @@ class TrainConfig:
             raise ValueError("The 'threshold_grid' field of TrainConfig must hold at least one threshold.")
         if self.classifier not in ("svm", "cnn"):
             raise ValueError(f"The 'classifier' field of TrainConfig must be 'svm' or 'cnn'. Got {self.classifier!r} instead.")
-        if self.localiser_view not in ("masked", "grey"):
-            raise ValueError(f"The 'localiser_view' field of TrainConfig must be 'masked' or 'grey'. "
+        if self.localiser_view not in VIEWS:
+            raise ValueError(f"The 'localiser_view' field of TrainConfig must be one of {VIEWS}. "
                              f"Got {self.localiser_view!r} instead.")
         if not isinstance(self.localiser, bool):
             raise ValueError(f"The 'localiser' field of TrainConfig must be True or False. Got {self.localiser!r} instead.")
