@@ -45,10 +45,20 @@ def _network(torch, channels, hidden, window_shape, n_classes):
     return Net()
 
 
-def _augment(torch, x, gen):
-    """Random affine warp of both channels, contrast and noise on the grey one (NCHW)."""
+def _mirror(torch, x, gen):
+    """A random half of the batch ``x`` (NCHW) mirrored left to right, the rest as it is:
+    ``(the batch, which were mirrored)``."""
+    flip = torch.rand(x.shape[0], generator=gen) < 0.5
+    return torch.where(flip[:, None, None, None], x.flip(-1), x), flip
+
+
+def _augment(torch, x, gen, mirror=False):
+    """Random affine warp of both channels, contrast and noise on the grey one (NCHW); with
+    ``mirror``, a random half of the batch mirrored left to right first."""
     F = torch.nn.functional
     n = x.shape[0]
+    if mirror:
+        x, _ = _mirror(torch, x, gen)
 
     def u(lo, hi, *shape):
         return torch.rand(*shape, generator=gen) * (hi - lo) + lo
@@ -76,7 +86,7 @@ def _fingerprint(est, inputs, y, n_classes) -> dict:
         "settings": {"channels": [int(c) for c in est.channels], "hidden": int(est.hidden),
                      "epochs": int(est.epochs), "batch_size": int(est.batch_size),
                      "learning_rate": float(est.learning_rate), "weight_decay": float(est.weight_decay),
-                     "augment": bool(est.augment), "random_state": int(est.random_state),
+                     "augment": bool(est.augment), "mirror": bool(est.mirror), "random_state": int(est.random_state),
                      "window_shape": [int(v) for v in est.window_shape_], "n_classes": int(n_classes)},
         "data": {"shape": [int(v) for v in inputs.shape], "digest": h.hexdigest()},
     }
@@ -172,7 +182,7 @@ def train(est, inputs: np.ndarray, y: np.ndarray, n_classes: int, torch, checkpo
             bar.set_postfix(loss=f"{losses[-1]:.3f}", resumed=start)
 
         def augment(xb, yb):
-            return (_augment(torch, xb, gen) if est.augment else xb), yb
+            return (_augment(torch, xb, gen, mirror=est.mirror) if est.augment else xb), yb
 
         def saved(epoch):
             if checkpoint is not None:
@@ -227,9 +237,8 @@ def train_regression(inputs, targets, channels, hidden, epochs, seed, progress, 
         return torch.nn.functional.smooth_l1_loss(out, yb, beta=0.1)
 
     def mirror(xb, yb):
-        flip = torch.rand(len(xb), generator=gen) < 0.5
-        xb, yb = xb.clone(), yb.clone()
-        xb[flip] = xb[flip].flip(-1)
+        xb, flip = _mirror(torch, xb, gen)
+        yb = yb.clone()
         yb[flip, 0] = -yb[flip, 0]
         return xb, yb
 

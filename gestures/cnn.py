@@ -213,6 +213,11 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
     augment : bool, default=True
         Random affine warps (scale +-15 %, rotation +-0.2 rad, shift +-15 %), contrast and
         noise on every batch: the training clips' hands are few against the footage it will see.
+    mirror : bool, default=True
+        With ``augment``, also mirror a random half of every batch left to right. The paper's
+        five gestures point up or down and read the same mirrored (a left hand is the mirror
+        image of a right one), so the mirror doubles the hands the network sees; set False for
+        gestures that point sideways (``train-gestures --no-mirror``).
     threshold : float, default=0.0
         A window whose best gesture score (logit minus the none logit) is below this is
         ``none_label``.
@@ -234,7 +239,7 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
     _dtype = np.float32
 
     def __init__(self, channels=(16, 32, 64), hidden=128, epochs=12, batch_size=128, learning_rate=3e-3,
-                 weight_decay=1e-4, augment=True, threshold=0.0, none_label="none", window_shape=None,
+                 weight_decay=1e-4, augment=True, mirror=True, threshold=0.0, none_label="none", window_shape=None,
                  random_state=0, progress=False):
         self.channels = channels
         self.hidden = hidden
@@ -243,6 +248,7 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
         self.learning_rate = learning_rate
         self.weight_decay = weight_decay
         self.augment = augment
+        self.mirror = mirror
         self.threshold = threshold
         self.none_label = none_label
         self.window_shape = window_shape
@@ -264,6 +270,10 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
                     or (name != "threshold" and v < 0):
                 raise ValueError(f"The '{name}' parameter of WindowCNN must be a finite number"
                                  f"{' >= 0' if name != 'threshold' else ''}. Got {v!r} instead.")
+        for name in ("augment", "mirror"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"The '{name}' parameter of WindowCNN must be True or False. "
+                                 f"Got {getattr(self, name)!r} instead.")
 
     def fit(self, X, y, checkpoint=None):
         """Learn the network from flattened windows ``X`` and labels ``y`` (needs PyTorch).

@@ -42,7 +42,7 @@ MODEL_VERSION = 1
 _DESCRIPTOR_PARAMS = ("P", "R", "method", "grid", "mask_zero", "hog_cell", "ternary")
 _CLASSIFIER_PARAMS = ("C", "threshold", "none_label", "class_weight", "max_iter")
 _CNN_PARAMS = ("channels", "hidden", "epochs", "batch_size", "learning_rate", "weight_decay", "augment",
-               "threshold", "none_label", "random_state")
+               "mirror", "threshold", "none_label", "random_state")
 
 
 @dataclass
@@ -281,6 +281,7 @@ def _load_cnn(path, header, arrays) -> GestureModel:
         cp = dict(header["classifier"])
         cp.pop("kind")
         cp["channels"] = tuple(cp["channels"])
+        cp.setdefault("mirror", False)  # models from before the mirror were trained without it
         classifier = WindowCNN(**cp, window_shape=window_shape)
         classifier._check_params()
         classes, gestures = arrays["classes"], arrays["gestures"]

@@ -121,6 +121,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "PyTorch to train, not to run; 17 min for 40 clips with --folds 2)")
     parser.add_argument("--epochs", type=int, default=None, metavar="N",
                         help="passes over the training windows of --classifier cnn (default 12)")
+    parser.add_argument("--no-mirror", action="store_true",
+                        help="--classifier cnn: do not mirror training windows left to right (the default "
+                             "mirrors half of them, right for gestures that point up or down like the "
+                             "paper's; give this for gestures that point sideways)")
     parser.add_argument("--work", type=Path, default=None, metavar="DIR",
                         help="keep each clip's cut windows here (a later run on the same clips and "
                              "settings does not cut them again) and, for a CNN, a checkpoint after every "
@@ -178,6 +182,10 @@ def run(args) -> int:
         if args.epochs < 1:
             raise ValueError(f"--epochs must be >= 1. Got {args.epochs} instead.")
         cnn["epochs"] = args.epochs
+    if args.no_mirror:
+        if args.classifier != "cnn":
+            raise ValueError("--no-mirror is a setting of --classifier cnn.")
+        cnn["mirror"] = False
     localiser = {}
     if args.localiser_for is not None:
         return _localiser_for(args, clips)

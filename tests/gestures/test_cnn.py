@@ -133,7 +133,8 @@ def test_training_without_pytorch_says_how_to_install_it(no_torch):
 
 
 @pytest.mark.parametrize("bad, field", [({"channels": (4, 4)}, "channels"), ({"epochs": 0}, "epochs"),
-                                        ({"learning_rate": float("nan")}, "learning_rate")])
+                                        ({"learning_rate": float("nan")}, "learning_rate"),
+                                        ({"mirror": "yes"}, "mirror")])
 def test_bad_cnn_settings_name_the_setting(bad, field):
     with pytest.raises(ValueError, match=f"'{field}' parameter of WindowCNN"):
         WindowCNN(**bad).fit(np.zeros((4, 64)), ["a", "b", "a", "b"])
@@ -296,3 +297,51 @@ def test_a_small_batch_runs_blas_on_one_thread_and_leaves_the_process_setting_as
     assert seen[1] == max(before)  # a big one keeps the process's threads
     assert [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"] == before
     np.testing.assert_allclose(big[::cnn.SMALL_BATCH], small, rtol=1e-5, atol=1e-4)
+
+
+def test_the_mirror_flips_about_half_a_batch_left_to_right_and_leaves_the_rest():
+    torch = pytest.importorskip("torch")
+    from handcoach.gestures import _cnn_torch
+
+    x = torch.arange(400 * 2 * 4 * 8, dtype=torch.float32).reshape(400, 2, 4, 8)
+    out, flip = _cnn_torch._mirror(torch, x, torch.Generator().manual_seed(3))
+    assert torch.equal(out[flip], x[flip].flip(-1)) and torch.equal(out[~flip], x[~flip])
+    assert 160 < int(flip.sum()) < 240
+
+
+def test_a_cnn_trained_with_the_mirror_reads_mirrored_shapes_as_their_originals():
+    pytest.importorskip("torch")
+    rng = np.random.default_rng(2)
+    X, y = [], []
+    for i in range(240):  # an "L" whose foot points right, or speckle
+        w = np.zeros((16, 16), np.float32)
+        if i % 2:
+            r, c = rng.integers(1, 5, 2)
+            w[r:r + 10, c:c + 3] = rng.uniform(80, 200)
+            w[r + 7:r + 10, c:c + 9] = rng.uniform(80, 200)
+            y.append("ell")
+        else:
+            w[:] = rng.uniform(1, 255, (16, 16)) * (rng.random((16, 16)) < 0.1)
+            y.append("none")
+        X.append(w.ravel())
+    X, y = np.asarray(X), np.asarray(y)
+    mirrored = X[1::2].reshape(-1, 16, 16)[:, :, ::-1].reshape(-1, 256)
+    clf = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=15, batch_size=16, random_state=0).fit(X, y)
+    assert clf.mirror
+    assert np.mean(clf.predict(mirrored) == "ell") >= 0.9
+
+
+def test_a_cnn_model_keeps_its_mirror_setting_and_files_from_before_it_read_as_without(synth_model, tmp_path):
+    for mirror in (True, False):
+        clf = _random_cnn(side=synth_model.config.window_side)
+        clf.mirror = mirror
+        path = save_model(_cnn_model(synth_model, clf), tmp_path / f"cnn{mirror}")
+        assert load_model(path).classifier.mirror is mirror
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(arrays["header"].tobytes())
+    del header["classifier"]["mirror"]  # a model written before the setting existed
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    assert load_model(path).classifier.mirror is False

@@ -327,9 +327,11 @@ def test_localiser_for_refuses_the_settings_of_a_whole_training_and_needs_pytorc
     assert not out.exists()
 
 
-def test_train_gestures_epochs_is_refused_without_the_cnn(synth_clips, tmp_path, capsys):
-    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--epochs", "3"]) == 2
-    assert "--epochs is a setting of --classifier cnn" in capsys.readouterr().err
+@pytest.mark.parametrize("option", [["--epochs", "3"], ["--no-mirror"]])
+def test_train_gestures_cnn_settings_are_refused_without_the_cnn(option, synth_clips, tmp_path, capsys):
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), *option]) == 2
+    assert f"{option[0]} is a setting of --classifier cnn" in capsys.readouterr().err
+    assert not (tmp_path / "m").exists()
 
 
 def test_train_gestures_cnn_writes_a_cnn_model_that_evaluate_gestures_runs(synth_clips, tmp_path, capsys):
@@ -341,11 +343,11 @@ def test_train_gestures_cnn_writes_a_cnn_model_that_evaluate_gestures_runs(synth
 
     model = tmp_path / "model"
     assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet",
-                 "--classifier", "cnn", "--epochs", "3"]) == 0
+                 "--classifier", "cnn", "--epochs", "3", "--no-mirror"]) == 0
     out = capsys.readouterr().out
     assert "chosen: threshold=" in out and "C=" not in out
     m = load_model(model)
-    assert isinstance(m.classifier, WindowCNN) and m.classifier.epochs == 3
+    assert isinstance(m.classifier, WindowCNN) and m.classifier.epochs == 3 and m.classifier.mirror is False
     report = tmp_path / "report"
     assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(report), "--quiet"]) == 0
     r = json.loads((report / "report.json").read_text())
