@@ -63,16 +63,28 @@ def _window_shape(n_features, window_shape):
     return side, side
 
 
+INPUT_CHUNK = 8192
+"""`window_inputs` standardises this many windows at a time into its one output array, so a
+training's windows need no float temporaries of their size: `benchmarks/bench_cnn_memory.py`,
+100,000 windows, 2.1 GB at the peak beyond the input against 3.7 GB in one pass (and 10 times
+faster). A training of 400 clips (330,071 windows) peaked at 20 GB before."""
+
+
 def window_inputs(X, window_shape) -> np.ndarray:
     """Flattened windows ``(n, h*w)`` (grey levels, 0 = background) -> network input
     ``(n, 2, h, w)`` float32: grey standardised over the non-zero pixels, and the mask."""
     h, w = window_shape
-    x = np.asarray(X, dtype=np.float32).reshape(-1, h, w)
-    m = (x > 0).astype(np.float32)
-    n = m.sum(axis=(1, 2), keepdims=True) + 1e-3
-    mu = (x * m).sum(axis=(1, 2), keepdims=True) / n
-    sd = np.sqrt((((x - mu) ** 2) * m).sum(axis=(1, 2), keepdims=True) / n) + 5.0
-    return np.stack([(x - mu) / sd * m, m], axis=1)
+    X = np.asarray(X).reshape(-1, h, w)
+    out = np.empty((len(X), 2, h, w), np.float32)
+    for i in range(0, len(X), INPUT_CHUNK):
+        x = X[i:i + INPUT_CHUNK].astype(np.float32, copy=False)
+        m = (x > 0).astype(np.float32)
+        n = m.sum(axis=(1, 2), keepdims=True) + 1e-3
+        mu = (x * m).sum(axis=(1, 2), keepdims=True) / n
+        sd = np.sqrt((((x - mu) ** 2) * m).sum(axis=(1, 2), keepdims=True) / n) + 5.0
+        out[i:i + INPUT_CHUNK, 0] = (x - mu) / sd * m
+        out[i:i + INPUT_CHUNK, 1] = m
+    return out
 
 
 def view_inputs(greys, masks) -> np.ndarray:

@@ -525,7 +525,6 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
 
     windows = collected["windows"]
     X_all = descriptor.fit_transform(windows.reshape(len(windows), -1))
-    X = X_all[fit]
     counts = {g: int(np.sum(y == g)) for g in present + [NONE]}
     log(f"training windows: {len(y)} from {len(clips)} clips  " + "  ".join(f"{g}={n}" for g, n in counts.items()))
 
@@ -590,6 +589,8 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         why = "asked for none" if config.n_splits == 0 else f"{n_groups} clip(s) with training windows"
         log(f"no cross-validation ({why}): one fit at {''.join(f'{k}={v:g} ' for k, v in setting.items())}"
             f"threshold={thr:g}")
+    X = X_all[fit]
+    del X_all  # the final fit's windows only: a CNN's training of 400 clips holds gigabytes
     classifier = fit_one(make(setting, thr), X, y, "final")
     if cnn:
         classifier.progress = False  # a loaded model has no bar either

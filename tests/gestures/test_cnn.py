@@ -65,6 +65,19 @@ def test_window_inputs_standardise_the_hand_and_keep_the_background_zero():
     assert abs(grey[mask == 1].mean()) < 1e-3 and 0.8 < grey[mask == 1].std() < 1.0
 
 
+def test_window_inputs_are_the_same_for_each_window_whatever_the_chunking(monkeypatch):
+    from handcoach.gestures import cnn
+
+    X = np.random.default_rng(6).integers(0, 256, (10, 64)).astype(np.uint8)
+    X[X < 100] = 0
+    whole = window_inputs(X, (8, 8))
+    monkeypatch.setattr(cnn, "INPUT_CHUNK", 3)  # 10 windows in 4 chunks, the last one short
+    np.testing.assert_array_equal(window_inputs(X, (8, 8)), whole)
+    one_by_one = np.concatenate([window_inputs(X[i:i + 1], (8, 8)) for i in range(len(X))])
+    np.testing.assert_array_equal(whole, one_by_one)
+    assert whole.dtype == np.float32 and whole.shape == (10, 2, 8, 8)
+
+
 def test_scores_are_each_gesture_logit_minus_the_none_logit_and_predict_thresholds_them():
     clf = _random_cnn(threshold=0.5)
     X = np.random.default_rng(2).integers(0, 256, (20, 256)).astype(np.float32)
