@@ -229,7 +229,10 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
         With ``augment``, also mirror a random half of every batch left to right. The paper's
         five gestures point up or down and read the same mirrored (a left hand is the mirror
         image of a right one), so the mirror doubles the hands the network sees; set False for
-        gestures that point sideways (``train-gestures --no-mirror``).
+        gestures that point sideways (``train-gestures --no-mirror``). Measured (issue 5: 400 of
+        renderer 3's clips, with the localiser, five held-out sets): 88.0 % of the gestures
+        detected with 2.25 false alarms per minute at threshold 6, without it 85.1 % with 2.16;
+        at k = 10 and threshold 4, 86.4 % with 0.18 against 86.0 % with 0.63.
     threshold : float, default=0.0
         A window whose best gesture score (logit minus the none logit) is below this is
         ``none_label``.
