@@ -67,7 +67,8 @@ INPUT_CHUNK = 8192
 """`window_inputs` standardises this many windows at a time into its one output array, so a
 training's windows need no float temporaries of their size: `benchmarks/bench_cnn_memory.py`,
 100,000 windows, 2.1 GB at the peak beyond the input against 3.7 GB in one pass (and 10 times
-faster). A training of 400 clips (330,071 windows) peaked at 20 GB before."""
+faster). A training of 400 clips (330,071 windows) peaked at 20.0 GB before and 10.7 GB with
+it (`/usr/bin/time -v`, issue 5's closing note)."""
 
 
 def window_inputs(X, window_shape) -> np.ndarray:
