@@ -26,6 +26,17 @@ def _random_cnn(seed=0, side=16, channels=(4, 4, 8), hidden=8, threshold=0.0):
     return clf
 
 
+def _rewrite_header(path, edit):
+    """Rewrite the model file ``path`` with ``edit(header)`` applied to its JSON header."""
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(arrays["header"].tobytes())
+    edit(header)
+    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
 def _reference_forward(weights, x):
     """Plain loops: same-padded cross-correlation, ReLU, 2x2 max pool; dense layers (NCHW)."""
     for name in ("conv1", "conv2", "conv3"):
@@ -119,11 +130,7 @@ def test_a_cnn_model_with_a_weight_of_the_wrong_shape_names_the_array(synth_mode
         np.savez(fh, **arrays)
     with pytest.raises(ValueError, match=r"cnn: damaged gesture model .*'cnn\.dense\.w'.*shape"):
         load_model(path)
-    header = json.loads(arrays["header"].tobytes())
-    header["classifier"]["channels"] = [4, 4]
-    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
-    with open(path, "wb") as fh:
-        np.savez(fh, **arrays)
+    _rewrite_header(path, lambda h: h["classifier"].update(channels=[4, 4]))
     with pytest.raises(ValueError, match="damaged gesture model.*channels"):
         load_model(path)
 
@@ -342,6 +349,10 @@ def test_a_cnn_trained_with_the_mirror_reads_mirrored_shapes_as_their_originals(
     clf = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=15, batch_size=16, random_state=0).fit(X, y)
     assert clf.mirror
     assert np.mean(clf.predict(mirrored) == "ell") >= 0.9
+    # the control: the same network without the mirror does not read them so
+    plain = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=15, batch_size=16, random_state=0,
+                      mirror=False).fit(X, y)
+    assert np.mean(plain.predict(mirrored) == "ell") < 0.7
 
 
 def test_a_cnn_model_keeps_its_mirror_setting_and_files_from_before_it_read_as_without(synth_model, tmp_path):
@@ -350,11 +361,5 @@ def test_a_cnn_model_keeps_its_mirror_setting_and_files_from_before_it_read_as_w
         clf.mirror = mirror
         path = save_model(_cnn_model(synth_model, clf), tmp_path / f"cnn{mirror}")
         assert load_model(path).classifier.mirror is mirror
-    with np.load(path) as z:
-        arrays = {k: z[k] for k in z.files}
-    header = json.loads(arrays["header"].tobytes())
-    del header["classifier"]["mirror"]  # a model written before the setting existed
-    arrays["header"] = np.frombuffer(json.dumps(header).encode(), np.uint8)
-    with open(path, "wb") as fh:
-        np.savez(fh, **arrays)
+    _rewrite_header(path, lambda h: h["classifier"].pop("mirror"))  # a model written before the setting
     assert load_model(path).classifier.mirror is False
