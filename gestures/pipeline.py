@@ -94,6 +94,12 @@ class RecognizerConfig:
     72.8 %, false alarms 2.11 / 4.32 -> 3.38 / 4.32 per minute; the hand tracked on 86.6 ->
     93.2 % and 76.1 -> 83.0 % of the held frames."""
 
+    mirror_reads: bool = False
+    """Read every window twice, as it is and mirrored left to right, and average the two
+    readings' gesture scores (the paper's five gestures point up or down and read the same
+    mirrored). Costs a second classification per window. Models written before this setting
+    existed read each window once."""
+
     def __post_init__(self):
         if isinstance(self.working_width, bool) or not isinstance(self.working_width, int) or self.working_width < 16:
             raise ValueError(
@@ -117,10 +123,11 @@ class RecognizerConfig:
             raise ValueError(
                 f"The 'skin_regions' field of RecognizerConfig must be an int in [0, 10]. Got {self.skin_regions!r} instead."
             )
-        if not isinstance(self.per_track_holds, bool):
-            raise ValueError(
-                f"The 'per_track_holds' field of RecognizerConfig must be True or False. Got {self.per_track_holds!r} instead."
-            )
+        for name in ("per_track_holds", "mirror_reads"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(
+                    f"The '{name}' field of RecognizerConfig must be True or False. Got {getattr(self, name)!r} instead."
+                )
         for name in ("motion", "edges", "tracker", "decoder"):
             if not isinstance(getattr(self, name), dict):
                 raise ValueError(f"The '{name}' field of RecognizerConfig must be a dict of parameters.")
@@ -140,7 +147,7 @@ class RecognizerConfig:
         if unknown:
             raise ValueError(f"{where}: unknown recogniser setting(s) {unknown}; expected some of {sorted(known)}.")
         # a saved configuration without the setting windowed the tracked box as it was
-        d = {"skin": None, "skin_regions": 0, **d}
+        d = {"skin": None, "skin_regions": 0, "mirror_reads": False, **d}
         # a saved configuration without the setting decoded the best track only
         return cls(**{"per_track_holds": False, **d})
 
@@ -156,6 +163,18 @@ def candidate_boxes(box) -> list:
     x, y, w, h = box
     cx, cy = x + w / 2, y + h / 2
     return [(cx + dx * w - w * s / 2, cy + dy * h - h * s / 2, w * s, h * s) for dx, dy, s in BOX_CANDIDATES]
+
+
+def read_scores(classifier, descriptor, windows, mirror: bool) -> np.ndarray:
+    """The classifier's gesture scores ``(n, n_gestures)`` of ``windows``; with ``mirror``
+    (`RecognizerConfig.mirror_reads`) the mean of each window's and its left-right mirror's,
+    both read in one call."""
+    F = np.stack([descriptor.describe(w) for w in windows])
+    if not mirror:
+        return classifier.scores(F)
+    M = np.stack([descriptor.describe(np.ascontiguousarray(np.asarray(w)[:, ::-1])) for w in windows])
+    S = classifier.scores(np.concatenate([F, M]))
+    return (S[:len(F)] + S[len(F):]) / 2
 
 
 STEADY_DECODER = {"k": 6, "release": 3, "steady": True}
@@ -540,8 +559,7 @@ class GestureRecognizer:
     def classify_many(self, windows) -> list[tuple[str, float, np.ndarray]]:
         """`classify` of several windows by one call of the classifier (a CNN's forward pass
         costs less per window in a batch)."""
-        F = np.stack([self._descriptor.describe(w) for w in windows])
-        S = self._classifier.scores(F)
+        S = read_scores(self._classifier, self._descriptor, windows, self.model.config.mirror_reads)
         if self._mask is not None:
             S = S + self._mask
         best = S.argmax(axis=1)

@@ -65,8 +65,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run with a motion threshold that falls to T grey levels where the room "
                              "is dark (a dark hand differs from a dark room by less; MotionROI's "
                              "dark_threshold)")
+    parser.add_argument("--mirror-reads", action="store_true",
+                        help="read every window as it is and mirrored left to right and average the two "
+                             "scores (a second classification per window)")
     parser.add_argument("--save-model", type=Path, metavar="OUT",
-                        help="with --threshold, --k, --release, --localiser-feedback or --dark-threshold: write the "
+                        help="with --threshold, --k, --release, --localiser-feedback, --dark-threshold or "
+                             "--mirror-reads: write the "
                              "model with them to OUT (a new file; MODEL is left as it is)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -83,9 +87,10 @@ def run(args) -> int:
         if v < 1:
             raise ValueError(f"--{name} must be a whole number of frames >= 1. Got {v} instead.")
     if args.save_model is not None:
-        if args.threshold is None and not decoder and not args.localiser_feedback and args.dark_threshold is None:
+        if args.threshold is None and not decoder and not args.localiser_feedback and args.dark_threshold is None \
+                and not args.mirror_reads:
             raise ValueError("--save-model writes the model with the settings evaluated; give --threshold T, "
-                             "--k K, --release R, --localiser-feedback or --dark-threshold T.")
+                             "--k K, --release R, --localiser-feedback, --dark-threshold T or --mirror-reads.")
         if args.save_model.resolve() == args.model.resolve():
             raise ValueError(f"--save-model {args.save_model}: is MODEL itself; give a new file, MODEL is kept.")
         if args.save_model.is_dir():
@@ -119,6 +124,12 @@ def run(args) -> int:
         MotionROI(**motion)  # a bad value is named before any clip is read
         print(f"running with the motion threshold down to {args.dark_threshold:g} grey levels where the room is dark")
         model.config = replace(model.config, motion=motion)
+    if args.mirror_reads:
+        if model.config.mirror_reads:
+            print(f"{args.model} reads its windows mirrored too already")
+        else:
+            print("running with every window read as it is and mirrored, the two scores averaged")
+        model.config = replace(model.config, mirror_reads=True)
     clips = [c for folder in folders for c in list_clips(folder)]
     evaluate(model, clips, args.report, progress=not args.quiet, by=args.by)
     print(f"wrote {args.report}/report.md")
@@ -127,6 +138,7 @@ def run(args) -> int:
         what = ([f"threshold {args.threshold:g}"] if args.threshold is not None else []) + \
             [f"{n} {v}" for n, v in decoder.items()] + \
             (["the localiser's boxes fed back"] if args.localiser_feedback else []) + \
-            ([f"dark threshold {args.dark_threshold:g}"] if args.dark_threshold is not None else [])
+            ([f"dark threshold {args.dark_threshold:g}"] if args.dark_threshold is not None else []) + \
+            (["mirrored reads"] if args.mirror_reads else [])
         print(f"wrote {args.save_model} (the model with {', '.join(what)})")
     return 0

@@ -125,6 +125,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="--classifier cnn: do not mirror training windows left to right (the default "
                              "mirrors half of them, right for gestures that point up or down like the "
                              "paper's; give this for gestures that point sideways)")
+    parser.add_argument("--mirror", action="store_true",
+                        help="the SVMs: fit them on every training window and on its left-right mirror "
+                             "(--classifier cnn mirrors its batches by default)")
+    parser.add_argument("--mirror-reads", action="store_true",
+                        help="the recogniser reads every window as it is and mirrored, and averages the two "
+                             "scores (a second classification per window); cross-validation reads so too")
     parser.add_argument("--work", type=Path, default=None, metavar="DIR",
                         help="keep each clip's cut windows here (a later run on the same clips and "
                              "settings does not cut them again) and, for a CNN, a checkpoint after every "
@@ -186,6 +192,11 @@ def run(args) -> int:
         if args.classifier != "cnn":
             raise ValueError("--no-mirror is a setting of --classifier cnn.")
         cnn["mirror"] = False
+    if args.mirror and args.classifier != "svm":
+        raise ValueError("--mirror is a setting of the SVMs; --classifier cnn mirrors its batches unless "
+                         "--no-mirror.")
+    if args.mirror_reads:
+        recognizer = replace(recognizer, mirror_reads=True)
     localiser = {}
     if args.localiser_for is not None:
         return _localiser_for(args, clips)
@@ -247,7 +258,7 @@ def run(args) -> int:
                          threshold_grid=threshold_grid,
                          seed=args.seed, select=args.select, jitter=args.jitter, lbp=lbp,
                          classifier=args.classifier, cnn=cnn, box_choice=args.box_choice,
-                         localiser=args.localiser, **localiser)
+                         localiser=args.localiser, mirror=args.mirror, **localiser)
     config = replace(config, **fixed)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1. Got {args.workers} instead.")
@@ -283,7 +294,7 @@ def _reused_localiser(path, recognizer):
         raise ValueError(f"--localiser-from: {path} has no box localiser (train one with --localiser or --localiser-for).")
     ours, theirs = recognizer.to_dict(), source.config.to_dict()
     # the stages that find and cut the hand (the decoder's settings do not change a window)
-    differ = sorted(k for k in (set(ours) | set(theirs)) - {"decoder", "per_track_holds"} if ours.get(k) != theirs.get(k))
+    differ = sorted(k for k in (set(ours) | set(theirs)) - {"decoder", "per_track_holds", "mirror_reads"} if ours.get(k) != theirs.get(k))
     if differ:
         raise ValueError(f"--localiser-from: {path}'s localiser was fitted with other recogniser settings "
                          f"({', '.join(differ)}: {', '.join(f'{theirs.get(k)!r}' for k in differ)} there, "

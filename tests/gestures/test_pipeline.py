@@ -215,3 +215,30 @@ def test_a_flat_box_scorer_reads_every_track_at_its_own_box(synth_clips, synth_b
         rec = GestureRecognizer(model)
         runs.append([(e.t, e.gesture) for i, t, frame in clip.frames() for e in rec.process(frame, t)])
     assert runs[0] == runs[1] and runs[0]
+
+
+def test_mirrored_reads_score_a_window_and_its_mirror_the_same(synth_model):
+    from dataclasses import replace
+
+    from handcoach.gestures import GestureRecognizer
+
+    rng = np.random.default_rng(0)
+    side = synth_model.config.window_side
+    w = rng.integers(0, 256, (side, side), dtype=np.uint8)
+    w[:, : side // 3] = 0  # a lopsided window: its mirror reads otherwise
+    m = np.ascontiguousarray(w[:, ::-1])
+    once = GestureRecognizer(synth_model)
+    assert not np.allclose(once.classify(w)[2], once.classify(m)[2])
+    twice = GestureRecognizer(replace(synth_model, config=replace(synth_model.config, mirror_reads=True)))
+    np.testing.assert_allclose(twice.classify(w)[2], twice.classify(m)[2], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(twice.classify(w)[2], (once.classify(w)[2] + once.classify(m)[2]) / 2, rtol=1e-6)
+
+
+def test_mirror_reads_is_checked_and_configurations_from_before_read_once():
+    from handcoach.gestures import RecognizerConfig
+
+    with pytest.raises(ValueError, match="'mirror_reads' field"):
+        RecognizerConfig(mirror_reads="yes")
+    old = RecognizerConfig().to_dict()
+    del old["mirror_reads"]
+    assert RecognizerConfig.from_dict(old).mirror_reads is False
