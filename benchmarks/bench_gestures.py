@@ -90,6 +90,7 @@ class Straightforward:
         self.kf.R *= 4.0
         self.kf.Q *= 10.0
         self.clf = model.classifier
+        self.mirror_reads = bool(getattr(model.config, "mirror_reads", False))
         self.side = model.descriptor.window_shape_[0]
         self.cnn = hasattr(model.classifier, "weights_")
         if self.cnn:
@@ -140,8 +141,6 @@ class Straightforward:
         return h @ wts["out.w"] + wts["out.b"]
 
     def __call__(self, frame):
-        from skimage.feature import local_binary_pattern
-
         fg = self.mog.apply(frame)
         fg = cv2.morphologyEx(fg, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
         fg = cv2.morphologyEx(fg, cv2.MORPH_CLOSE, self.kernel)
@@ -165,31 +164,39 @@ class Straightforward:
             win = cv2.resize(grey, (self.side, self.side))
             m = cv2.resize(mask, (self.side, self.side))
             win[m == 0] = 0
-            if self.cnn:
-                return self._cnn(win)
-            if self.ternary:
-                all_codes = self._ternary_codes(win)
-            else:
-                all_codes = [local_binary_pattern(win, self.P, self.R, self.method)]
-            feats = []
-            rows, cols = self.grid
-            nb = 2 ** self.P if self.method == "default" else (
-                self.P + 2 if self.method == "uniform" else self.P * (self.P - 1) + 3)
-            for codes in all_codes:
-                for r in range(rows):
-                    for c in range(cols):
-                        ys = slice(r * self.side // rows, (r + 1) * self.side // rows)
-                        xs = slice(c * self.side // cols, (c + 1) * self.side // cols)
-                        h_, _ = np.histogram(codes[ys, xs], bins=nb, range=(0, nb))
-                        feats.append(np.sqrt(h_ / h_.size))
-            if self.hog_cell:
-                from skimage.feature import hog
-
-                c = self.hog_cell
-                feats.append(hog(win, orientations=9, pixels_per_cell=(c, c), cells_per_block=(2, 2),
-                                 block_norm="L2-Hys", feature_vector=True))
-            return self.clf.decision_function(np.concatenate(feats)[None, :])
+            if self.mirror_reads:  # the model reads each window mirrored too: so does this
+                return (self._read(win) + self._read(np.ascontiguousarray(win[:, ::-1]))) / 2
+            return self._read(win)
         return None
+
+    def _read(self, win):
+        """The classifier's scores of one window."""
+        from skimage.feature import local_binary_pattern
+
+        if self.cnn:
+            return self._cnn(win)
+        if self.ternary:
+            all_codes = self._ternary_codes(win)
+        else:
+            all_codes = [local_binary_pattern(win, self.P, self.R, self.method)]
+        feats = []
+        rows, cols = self.grid
+        nb = 2 ** self.P if self.method == "default" else (
+            self.P + 2 if self.method == "uniform" else self.P * (self.P - 1) + 3)
+        for codes in all_codes:
+            for r in range(rows):
+                for c in range(cols):
+                    ys = slice(r * self.side // rows, (r + 1) * self.side // rows)
+                    xs = slice(c * self.side // cols, (c + 1) * self.side // cols)
+                    h_, _ = np.histogram(codes[ys, xs], bins=nb, range=(0, nb))
+                    feats.append(np.sqrt(h_ / h_.size))
+        if self.hog_cell:
+            from skimage.feature import hog
+
+            c = self.hog_cell
+            feats.append(hog(win, orientations=9, pixels_per_cell=(c, c), cells_per_block=(2, 2),
+                             block_norm="L2-Hys", feature_vector=True))
+        return self.clf.decision_function(np.concatenate(feats)[None, :])
 
 
 def bench(frames, model, repeats=3):

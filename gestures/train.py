@@ -129,10 +129,6 @@ class TrainConfig:
     in place of `threshold_grid`)."""
     cnn: dict = field(default_factory=dict)
     """Keyword parameters of `WindowCNN` (channels, hidden, epochs, ...)."""
-    mirror: bool = False
-    """SVM models: fit the SVMs on every training window and on its left-right mirror (a left
-    hand is a right one's mirror image; the paper's gestures point up or down). A CNN mirrors
-    its batches itself (``cnn["mirror"]``, `WindowCNN`)."""
     cnn_threshold_grid: tuple = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 12.0)
     """Candidate "none" thresholds of a CNN: its gesture's logit minus the none logit (2.2: the
     gesture nine times as likely as no gesture)."""
@@ -160,8 +156,6 @@ class TrainConfig:
         if self.localiser_view not in VIEWS:
             raise ValueError(f"The 'localiser_view' field of TrainConfig must be one of {VIEWS}. "
                              f"Got {self.localiser_view!r} instead.")
-        if not isinstance(self.mirror, bool):
-            raise ValueError(f"The 'mirror' field of TrainConfig must be True or False. Got {self.mirror!r} instead.")
         if not isinstance(self.localiser, bool):
             raise ValueError(f"The 'localiser' field of TrainConfig must be True or False. Got {self.localiser!r} instead.")
         if not isinstance(self.box_choice, bool):
@@ -525,11 +519,7 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
 
         def make(setting, threshold=0.0):
             return GestureSVMs(C=setting["C"], threshold=threshold, random_state=config.seed)
-    def fit_one(clf, rows, name):
-        X_fit, y_fit = (X_all, labels) if rows is None else (X_all[rows], labels[rows])
-        if X_mirror is not None and config.mirror and not cnn:  # the SVMs see each window mirrored too
-            X_m = X_mirror if rows is None else X_mirror[rows]
-            X_fit, y_fit = np.concatenate([X_fit, X_m]), np.concatenate([y_fit, y_fit])
+    def fit_one(clf, X_fit, y_fit, name):
         if cnn and work is not None:  # a CNN's fit is long: a checkpoint after every epoch
             return clf.fit(X_fit, y_fit, checkpoint=work / f"cnn-{name}.npz")
         return clf.fit(X_fit, y_fit)
@@ -537,8 +527,8 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     windows = collected["windows"]
     X_all = descriptor.fit_transform(windows.reshape(len(windows), -1))
     reads_mirrored = config.recognizer.mirror_reads
-    X_mirror = None  # the windows' mirrors, described, where a fit or the CV reads them
-    if (config.mirror and not cnn) or (reads_mirrored and config.n_splits != 0):
+    X_mirror = None  # the windows' mirrors, described, where the cross-validation reads them
+    if reads_mirrored and config.n_splits != 0:
         X_mirror = descriptor.transform(np.ascontiguousarray(windows[:, :, ::-1]).reshape(len(windows), -1))
     counts = {g: int(np.sum(y == g)) for g in present + [NONE]}
     log(f"training windows: {len(y)} from {len(clips)} clips  " + "  ".join(f"{g}={n}" for g, n in counts.items()))
@@ -557,7 +547,7 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
                 decisions = np.full((len(labels), len(present)), np.nan)
                 for fold, (train, test) in enumerate(cv):
                     train = train[fit[train]]
-                    clf = fit_one(make(setting), train, f"fold{fold + 1}of{len(cv)}")
+                    clf = fit_one(make(setting), X_all[train], labels[train], f"fold{fold + 1}of{len(cv)}")
                     s = clf.scores(X_all[test])
                     if reads_mirrored:  # as the recogniser will read them: with their mirrors
                         s = (s + clf.scores(X_mirror[test])) / 2
@@ -606,13 +596,9 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         why = "asked for none" if config.n_splits == 0 else f"{n_groups} clip(s) with training windows"
         log(f"no cross-validation ({why}): one fit at {''.join(f'{k}={v:g} ' for k, v in setting.items())}"
             f"threshold={thr:g}")
-    rows = np.flatnonzero(fit)
-    if not config.mirror or cnn:
-        X_mirror = None
-    X_all = X_all[rows]  # the final fit's windows only: a CNN's training of 400 clips holds gigabytes
-    labels = labels[rows]
-    X_mirror = X_mirror[rows] if X_mirror is not None else None
-    classifier = fit_one(make(setting, thr), None, "final")
+    X = X_all[fit]
+    del X_all, X_mirror  # the final fit's windows only: a CNN's training of 400 clips holds gigabytes
+    classifier = fit_one(make(setting, thr), X, y, "final")
     if cnn:
         classifier.progress = False  # a loaded model has no bar either
     box_scorer = None

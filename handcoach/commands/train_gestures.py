@@ -125,9 +125,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="--classifier cnn: do not mirror training windows left to right (the default "
                              "mirrors half of them, right for gestures that point up or down like the "
                              "paper's; give this for gestures that point sideways)")
-    parser.add_argument("--mirror", action="store_true",
-                        help="the SVMs: fit them on every training window and on its left-right mirror "
-                             "(--classifier cnn mirrors its batches by default)")
     parser.add_argument("--mirror-reads", action="store_true",
                         help="the recogniser reads every window as it is and mirrored, and averages the two "
                              "scores (a second classification per window); cross-validation reads so too")
@@ -192,9 +189,6 @@ def run(args) -> int:
         if args.classifier != "cnn":
             raise ValueError("--no-mirror is a setting of --classifier cnn.")
         cnn["mirror"] = False
-    if args.mirror and args.classifier != "svm":
-        raise ValueError("--mirror is a setting of the SVMs; --classifier cnn mirrors its batches unless "
-                         "--no-mirror.")
     if args.mirror_reads:
         recognizer = replace(recognizer, mirror_reads=True)
     localiser = {}
@@ -258,7 +252,7 @@ def run(args) -> int:
                          threshold_grid=threshold_grid,
                          seed=args.seed, select=args.select, jitter=args.jitter, lbp=lbp,
                          classifier=args.classifier, cnn=cnn, box_choice=args.box_choice,
-                         localiser=args.localiser, mirror=args.mirror, **localiser)
+                         localiser=args.localiser, **localiser)
     config = replace(config, **fixed)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1. Got {args.workers} instead.")

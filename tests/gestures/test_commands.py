@@ -165,6 +165,28 @@ def test_evaluate_gestures_dark_threshold_runs_and_saves_it_and_names_a_bad_valu
     assert not (tmp_path / "r2").exists()
 
 
+def test_evaluate_gestures_mirror_reads_runs_and_saves_them(synth_clips, synth_model, tmp_path, capsys):
+    from handcoach.gestures import load_model
+
+    model, before, out, printed = _evaluate_and_save(synth_model, synth_clips, tmp_path, capsys, "--mirror-reads")
+    assert "read as it is and mirrored" in printed and "mirrored reads" in printed
+    assert load_model(out).config.mirror_reads and not load_model(model).config.mirror_reads
+    assert model.read_bytes() == before
+    once = json.loads((tmp_path / "r" / "report.json").read_text())
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r1"), "--quiet"]) == 0
+    # the same tracks, read otherwise: the frames' scores (and so the operating points) differ
+    assert json.loads((tmp_path / "r1" / "report.json").read_text())["operating_points"] != once["operating_points"]
+
+
+def test_train_gestures_mirror_reads_is_saved_in_the_model(synth_clips, tmp_path):
+    from handcoach.gestures import load_model
+
+    model = tmp_path / "model"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--folds", "2", "--quiet",
+                 "--mirror-reads"]) == 0
+    assert load_model(model).config.mirror_reads is True
+
+
 def test_save_model_needs_a_threshold_and_a_new_file(synth_clips, synth_model, tmp_path, capsys):
     from handcoach.gestures import save_model
 

@@ -153,30 +153,6 @@ def test_box_choice_needs_the_svms():
         TrainConfig(box_choice=1)
 
 
-def _mirror_gap(model, windows):
-    """Mean absolute difference between the gesture scores of windows and of their mirrors."""
-    F = np.stack([model.descriptor.describe(w) for w in windows])
-    M = np.stack([model.descriptor.describe(np.ascontiguousarray(w[:, ::-1])) for w in windows])
-    return float(np.mean(np.abs(model.classifier.scores(F) - model.classifier.scores(M))))
-
-
-def test_svms_fitted_on_mirrored_windows_too_score_a_window_and_its_mirror_alike(synth_clips):
-    from handcoach.gestures import train_model
-    from handcoach.gestures.train import _collect
-
-    clips = list_clips(synth_clips)
-    base = TrainConfig(C_grid=(0.1,), threshold_grid=(0.0,), n_splits=0)
-    windows = _collect(clips, base)["windows"][::5]
-    plain = train_model(clips, base, progress=False, log=lambda *a: None)
-    mirrored = train_model(clips, TrainConfig(C_grid=(0.1,), threshold_grid=(0.0,), n_splits=0, mirror=True),
-                           progress=False, log=lambda *a: None)
-    # the paper's LBP (uniform, 8 neighbours) of a mirrored window is its cells' histograms
-    # mirrored, so SVMs fitted on both are (nearly) symmetric; fitted on one, they are not
-    assert _mirror_gap(mirrored, windows) < 0.25 * _mirror_gap(plain, windows)
-    with pytest.raises(ValueError, match="'mirror' field"):
-        TrainConfig(mirror=1)
-
-
 def test_cross_validation_reads_the_windows_as_the_recogniser_will_with_mirrored_reads(synth_clips):
     from dataclasses import replace
 
