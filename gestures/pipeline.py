@@ -97,8 +97,13 @@ class RecognizerConfig:
     mirror_reads: bool = False
     """Read every window twice, as it is and mirrored left to right, and average the two
     readings' gesture scores (the paper's five gestures point up or down and read the same
-    mirrored). Costs a second classification per window. Models written before this setting
-    existed read each window once."""
+    mirrored). Costs a second classification per window. Measured (issue 5: renderer 3's five
+    held-out sets, 245 segments): the default SVMs of 40 clips 68.0 % detected with 10.3 false
+    alarms per minute against 68.5 % with 10.9 at their threshold, 2-6 points more at equal false
+    alarms at stricter ones (1.25: 56 % with 1.4 against 53 % with 1.6), 424 frames/s at 320x240
+    against 432; a CNN trained with the mirror (`WindowCNN.mirror`) gains nothing (200 clips:
+    86.3 % with 3.2 against 86.3 % with 3.0). Not the default: at the default threshold it reads
+    about as many gestures. Models written before this setting existed read each window once."""
 
     def __post_init__(self):
         if isinstance(self.working_width, bool) or not isinstance(self.working_width, int) or self.working_width < 16:

@@ -29,6 +29,7 @@ example:
   handcoach train-gestures train -o model_fixed --no-light-gain  # the background not scaled to the room's light
   handcoach train-gestures train -o model_steady --steady   # fewer false alarms, slower teaching by camera
   handcoach train-gestures train -o model_box --box-choice  # each track read at the box most like a hand's
+  handcoach train-gestures train -o model_mr --mirror-reads  # each window read mirrored too: fewer false alarms at strict thresholds
   handcoach train-gestures train -o model_loc --localiser  # a CNN moves each track's box onto the hand (PyTorch to train)
   handcoach train-gestures train big -o model_cnn_loc --localiser-for model_cnn  # only a localiser, added to a model
   handcoach train-gestures my_clips train -o model      # recorded and synthetic together
