@@ -156,7 +156,7 @@ class BoxLocaliser:
 
 
 def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=print, steps: int = 2,
-                  view: str = "masked") -> BoxLocaliser:
+                  view: str = "masked", channels=(16, 32, 64)) -> BoxLocaliser:
     """Train a `BoxLocaliser` on the clips with annotated boxes (``config``: a `TrainConfig`).
 
     Its examples are, on every ``frame_step``-th frame of a segment with an annotated box, the
@@ -164,7 +164,8 @@ def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=pr
     boxes about the hand box (centre moved by up to 0.35 of its sides, sides scaled by up to
     ``exp(+-0.5)``: about the spread of the tracker's boxes), each with `box_targets`. The
     hand's colour model is taught as `train_model`'s cut teaches it. ``steps`` and ``view``:
-    the trained localiser's `BoxLocaliser.steps` and `BoxLocaliser.view`. Needs PyTorch.
+    the trained localiser's `BoxLocaliser.steps` and `BoxLocaliser.view`; ``channels``, the
+    filters of its three convolutions (`BoxLocaliser.channels`). Needs PyTorch.
 
     Raises
     ------
@@ -185,7 +186,7 @@ def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=pr
     from handcoach.gestures import _cnn_torch
 
     side = config.recognizer.window_side
-    loc = BoxLocaliser(weights={}, window_side=side, steps=steps, view=view)
+    loc = BoxLocaliser(weights={}, channels=tuple(int(c) for c in channels), window_side=side, steps=steps, view=view)
     rng = np.random.default_rng(config.seed + 11)
     wins, boxes, hands = [], [], []
     finder = HandFinder(config.recognizer)

@@ -121,6 +121,9 @@ class TrainConfig:
     localiser_view: str = "masked"
     """`BoxLocaliser.view` of the localiser fitted: "masked" (the context square's moving
     pixels) or "grey" (all its grey levels and the moving mask)."""
+    localiser_channels: tuple = (16, 32, 64)
+    """`BoxLocaliser.channels` of the localiser fitted: the filters of its three convolutions
+    (its forward pass costs about their products' sum; see `fit_localiser`)."""
     seed: int = 0
     """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
     classifier: str = "svm"
@@ -153,6 +156,11 @@ class TrainConfig:
             raise ValueError("The 'threshold_grid' field of TrainConfig must hold at least one threshold.")
         if self.classifier not in ("svm", "cnn"):
             raise ValueError(f"The 'classifier' field of TrainConfig must be 'svm' or 'cnn'. Got {self.classifier!r} instead.")
+        ch = self.localiser_channels
+        if not (isinstance(ch, (tuple, list)) and len(ch) == 3
+                and all(isinstance(c, int) and not isinstance(c, bool) and c > 0 for c in ch)):
+            raise ValueError(f"The 'localiser_channels' field of TrainConfig must be three ints > 0. Got {ch!r} instead.")
+        object.__setattr__(self, "localiser_channels", tuple(ch))  # a list from JSON reads as the tuple
         if self.localiser_view not in VIEWS:
             raise ValueError(f"The 'localiser_view' field of TrainConfig must be one of {VIEWS}. "
                              f"Got {self.localiser_view!r} instead.")
@@ -487,7 +495,8 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         from handcoach.gestures.localiser import fit_localiser
 
         localiser = fit_localiser(clips, config, progress=progress, epochs=config.localiser_epochs, log=log,
-                                  steps=config.localiser_steps, view=config.localiser_view)
+                                  steps=config.localiser_steps, view=config.localiser_view,
+                                  channels=config.localiser_channels)
     total = sum(c.n_frames for c in clips)
     with tqdm(total=total, desc="windows", unit="frame", disable=not progress) as bar:
         collected = _collect(clips, config, progress=bar, cache=cache, workers=workers, localiser=localiser)

@@ -113,6 +113,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--localiser-view", choices=("masked", "grey"), default=None,
                         help="what the localiser sees of the square about a track: its moving pixels "
                              "(masked, the default) or all its grey levels beside the moving mask (grey)")
+    parser.add_argument("--localiser-channels", type=_channels, default=None, metavar="C1,C2,C3",
+                        help="filters of the localiser's three convolutions (default 16,32,64; 8,16,32 "
+                             "costs about a third of the time a box)")
     parser.add_argument("--localiser-epochs", type=int, default=None, metavar="N",
                         help="passes over the localiser's training windows (default 8)")
     parser.add_argument("--classifier", choices=("svm", "cnn"), default="svm",
@@ -199,14 +202,18 @@ def run(args) -> int:
     if args.localiser_from is not None:
         if args.localiser:
             raise ValueError("--localiser fits a new localiser and --localiser-from reuses one: give one of them.")
-        if any(getattr(args, f"localiser_{s}") is not None for s in ("view", "epochs", "steps")):
-            raise ValueError("--localiser-view, --localiser-epochs and --localiser-steps are settings of a new "
-                             "fit; --localiser-from reuses a fitted localiser as it is.")
+        if any(getattr(args, f"localiser_{s}") is not None for s in ("view", "epochs", "steps", "channels")):
+            raise ValueError("--localiser-view, --localiser-epochs, --localiser-steps and --localiser-channels are "
+                             "settings of a new fit; --localiser-from reuses a fitted localiser as it is.")
         reuse = _reused_localiser(args.localiser_from, recognizer)
     if args.localiser_view is not None:
         if not args.localiser:
             raise ValueError("--localiser-view is a setting of --localiser.")
         localiser["localiser_view"] = args.localiser_view
+    if args.localiser_channels is not None:
+        if not args.localiser:
+            raise ValueError("--localiser-channels is a setting of --localiser.")
+        localiser["localiser_channels"] = args.localiser_channels
     for setting in ("epochs", "steps"):
         v = getattr(args, f"localiser_{setting}")
         if v is not None:
@@ -280,6 +287,17 @@ def run(args) -> int:
     return 0
 
 
+def _channels(text: str) -> tuple:
+    """``--localiser-channels``: three positive ints separated by commas."""
+    try:
+        ch = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        ch = ()
+    if len(ch) != 3 or min(ch) < 1:
+        raise argparse.ArgumentTypeError(f"expected three ints >= 1 separated by commas (e.g. 8,16,32), got {text!r}")
+    return ch
+
+
 def _reused_localiser(path, recognizer):
     """The localiser of the model at ``path`` for a training with ``recognizer``'s settings."""
     from handcoach.gestures import load_model
@@ -320,8 +338,9 @@ def _localiser_for(args, clips) -> int:
         raise ValueError(TORCH_MISSING.replace("--classifier cnn", "--localiser-for")) from None
     config = TrainConfig(recognizer=model.config, frame_step=args.frame_step, seed=args.seed)
     view = "masked" if args.localiser_view is None else args.localiser_view
+    channels = (16, 32, 64) if args.localiser_channels is None else args.localiser_channels
     model = replace(model, localiser=fit_localiser(clips, config, progress=not args.quiet, epochs=epochs, steps=steps,
-                                                   view=view),
+                                                   view=view, channels=channels),
                     info={**model.info, "localiser_clips": [str(c.path) for c in clips]})
     save_model(model, args.output)
     print(f"wrote {args.output} ({args.localiser_for} with a localiser)")

@@ -335,6 +335,28 @@ def test_localiser_for_adds_a_localiser_to_a_model_and_keeps_its_classifier(synt
     assert load_model(base).localiser is None
 
 
+def test_localiser_channels_fits_a_localiser_of_those_filters_and_bad_ones_are_refused(synth_clips, synth_model,
+                                                                                      tmp_path, capsys):
+    from handcoach.gestures import load_model, save_model
+
+    base = save_model(synth_model, tmp_path / "base")
+    out = tmp_path / "small"
+    for bad in ("8,16", "8,0,32", "a,b,c"):
+        with pytest.raises(SystemExit):
+            main(["train-gestures", str(synth_clips), "-o", str(out), "--localiser-for", str(base),
+                  "--localiser-channels", bad])
+        assert "expected three ints >= 1" in capsys.readouterr().err
+    assert main(["train-gestures", str(synth_clips), "-o", str(out), "--localiser-channels", "8,16,32"]) == 2
+    assert "--localiser-channels is a setting of --localiser" in capsys.readouterr().err
+    assert not out.exists()
+    pytest.importorskip("torch")
+    assert main(["train-gestures", str(synth_clips), "-o", str(out), "--quiet", "--localiser-for", str(base),
+                 "--localiser-epochs", "1", "--localiser-channels", "4,8,8"]) == 0
+    loc = load_model(out).localiser
+    assert loc.channels == (4, 8, 8)
+    assert loc.weights["conv1.w"].shape == (4, 2 * 5 * 5) and loc.weights["dense.w"].shape == (8 * 6 * 6, 128)
+
+
 def test_localiser_for_refuses_the_settings_of_a_whole_training_and_needs_pytorch(synth_clips, synth_model, tmp_path,
                                                                                   capsys, no_torch):
     from handcoach.gestures import save_model

@@ -158,6 +158,10 @@ def test_localiser_settings_are_checked():
         TrainConfig(localiser_epochs=0)
     with pytest.raises(ValueError, match="'localiser_steps' field"):
         TrainConfig(localiser_steps=0)
+    for bad in ((8, 16), (8, 0, 32), (8.0, 16, 32), "8,16,32"):
+        with pytest.raises(ValueError, match="'localiser_channels' field.*three ints > 0"):
+            TrainConfig(localiser_channels=bad)
+    assert TrainConfig(localiser_channels=[8, 16, 32]).localiser_channels == (8, 16, 32)
 
 
 def test_fitting_a_localiser_without_pytorch_says_how_to_install_it(synth_clips, no_torch):
