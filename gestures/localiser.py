@@ -49,9 +49,21 @@ import numpy as np
 
 from handcoach.gestures.cnn import forward, view_inputs, weight_shapes, window_inputs
 
-__all__ = ["BoxLocaliser", "box_targets", "apply_targets", "context_box", "fit_localiser", "VIEWS"]
+__all__ = ["BoxLocaliser", "box_targets", "apply_targets", "context_box", "fit_localiser", "CHANNELS", "VIEWS"]
 
 N_TARGETS = 4
+
+CHANNELS = (8, 16, 32)
+"""The filters of a new localiser's three convolutions (`fit_localiser`, ``train-gestures
+--localiser-channels``). Measured (issue 5: fitted on renderer 3's 200 clips, a 200-clip CNN cut
+through it, five held-out sets, 245 segments; detection / false alarms per minute): 86.0 % / 2.25
+at threshold 6 and 83.6 % / 0.54 at k = 10 and threshold 4, tracking IoU 0.64, against (16, 32,
+64)'s 86.3 % / 2.97 and 84.4 % / 0.99 (another seed: 85.6 % / 2.25 and 84.9 % / 0.36), IoU 0.65
+— within what a training's seed moves — for 28 % less of the localiser's time a frame (3.96
+against 5.47 ms of CPU on `benchmarks/bench_gestures.py`'s clip at 320x240, whose 4-5 tracks a
+frame each take two steps; timed against a (16, 32, 64) network of random weights in the same
+run; the CNN's whole pipeline 9.18 against 10.69 ms). Models fitted before keep theirs (their
+file says which)."""
 
 VIEWS = ("masked", "grey")
 """What the localiser sees of its context square: "masked", the square's moving pixels only
@@ -92,7 +104,7 @@ class BoxLocaliser:
     settings it was trained with."""
 
     weights: dict
-    channels: tuple = (16, 32, 64)
+    channels: tuple = CHANNELS
     hidden: int = 128
     window_side: int = 48
     grow: float = 1.4
@@ -156,7 +168,7 @@ class BoxLocaliser:
 
 
 def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=print, steps: int = 2,
-                  view: str = "masked", channels=(16, 32, 64)) -> BoxLocaliser:
+                  view: str = "masked", channels=CHANNELS) -> BoxLocaliser:
     """Train a `BoxLocaliser` on the clips with annotated boxes (``config``: a `TrainConfig`).
 
     Its examples are, on every ``frame_step``-th frame of a segment with an annotated box, the

@@ -36,7 +36,7 @@ from sklearn.model_selection import GroupKFold
 
 from handcoach.gestures.classifier import GestureSVMs
 from handcoach.gestures.descriptor import LBPTransformer
-from handcoach.gestures.localiser import VIEWS
+from handcoach.gestures.localiser import CHANNELS as LOCALISER_CHANNELS, VIEWS
 from handcoach.gestures.model_io import GestureModel
 from handcoach.gestures.pipeline import HandFinder, RecognizerConfig
 from handcoach.gestures.roi import box_iou, boxes_about
@@ -121,9 +121,9 @@ class TrainConfig:
     localiser_view: str = "masked"
     """`BoxLocaliser.view` of the localiser fitted: "masked" (the context square's moving
     pixels) or "grey" (all its grey levels and the moving mask)."""
-    localiser_channels: tuple = (16, 32, 64)
+    localiser_channels: tuple = LOCALISER_CHANNELS
     """`BoxLocaliser.channels` of the localiser fitted: the filters of its three convolutions
-    (its forward pass costs about their products' sum; see `fit_localiser`)."""
+    (`localiser.CHANNELS`: (8, 16, 32) detects as (16, 32, 64) did, in less time)."""
     seed: int = 0
     """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
     classifier: str = "svm"

@@ -114,8 +114,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="what the localiser sees of the square about a track: its moving pixels "
                              "(masked, the default) or all its grey levels beside the moving mask (grey)")
     parser.add_argument("--localiser-channels", type=_channels, default=None, metavar="C1,C2,C3",
-                        help="filters of the localiser's three convolutions (default 16,32,64; 8,16,32 "
-                             "costs about a third of the time a box)")
+                        help="filters of the new localiser's three convolutions (default 8,16,32, which "
+                             "detected as 16,32,64 did in 28%% less time)")
     parser.add_argument("--localiser-epochs", type=int, default=None, metavar="N",
                         help="passes over the localiser's training windows (default 8)")
     parser.add_argument("--classifier", choices=("svm", "cnn"), default="svm",
@@ -322,7 +322,7 @@ def _localiser_for(args, clips) -> int:
 
     from handcoach.gestures import TrainConfig, load_model, save_model
     from handcoach.gestures.cnn import TORCH_MISSING
-    from handcoach.gestures.localiser import fit_localiser
+    from handcoach.gestures.localiser import CHANNELS as LOCALISER_CHANNELS, fit_localiser
 
     if args.localiser or args.box_choice or args.classifier != "svm" or args.threshold is not None:
         raise ValueError("--localiser-for trains a localiser only; --localiser, --box-choice, --classifier "
@@ -338,7 +338,7 @@ def _localiser_for(args, clips) -> int:
         raise ValueError(TORCH_MISSING.replace("--classifier cnn", "--localiser-for")) from None
     config = TrainConfig(recognizer=model.config, frame_step=args.frame_step, seed=args.seed)
     view = "masked" if args.localiser_view is None else args.localiser_view
-    channels = (16, 32, 64) if args.localiser_channels is None else args.localiser_channels
+    channels = LOCALISER_CHANNELS if args.localiser_channels is None else args.localiser_channels
     model = replace(model, localiser=fit_localiser(clips, config, progress=not args.quiet, epochs=epochs, steps=steps,
                                                    view=view, channels=channels),
                     info={**model.info, "localiser_clips": [str(c.path) for c in clips]})

@@ -323,6 +323,7 @@ def test_localiser_for_adds_a_localiser_to_a_model_and_keeps_its_classifier(synt
     import numpy as np
 
     from handcoach.gestures import load_model, save_model
+    from handcoach.gestures.localiser import CHANNELS
 
     base = save_model(synth_model, tmp_path / "base")
     out = tmp_path / "with_loc"
@@ -331,6 +332,7 @@ def test_localiser_for_adds_a_localiser_to_a_model_and_keeps_its_classifier(synt
     assert "with a localiser" in capsys.readouterr().out
     model = load_model(out)
     assert model.localiser is not None and model.localiser.info["epochs"] == 2
+    assert model.localiser.channels == CHANNELS == (8, 16, 32)
     np.testing.assert_array_equal(model.classifier.coef_, synth_model.classifier.coef_)
     assert load_model(base).localiser is None
 
