@@ -58,12 +58,12 @@ CHANNELS = (8, 16, 32)
 --localiser-channels``). Measured (issue 5: fitted on renderer 3's 200 clips, a 200-clip CNN cut
 through it, five held-out sets, 245 segments; detection / false alarms per minute): 86.0 % / 2.25
 at threshold 6 and 83.6 % / 0.54 at k = 10 and threshold 4, tracking IoU 0.64, against (16, 32,
-64)'s 86.3 % / 2.97 and 84.4 % / 0.99 (another seed: 85.6 % / 2.25 and 84.9 % / 0.36), IoU 0.65
-— within what a training's seed moves — for 28 % less of the localiser's time a frame (3.96
-against 5.47 ms of CPU on `benchmarks/bench_gestures.py`'s clip at 320x240, whose 4-5 tracks a
-frame each take two steps; timed against a (16, 32, 64) network of random weights in the same
-run; the CNN's whole pipeline 9.18 against 10.69 ms). Models fitted before keep theirs (their
-file says which)."""
+64)'s 86.3 % / 2.97 and 84.4 % / 0.99 (another seed: 85.6 % / 2.25 and 84.9 % / 0.36), IoU 0.65:
+within what a training's seed moves. Its forward pass takes half the time (1.2 against 2.5 ms for
+5 windows on one core), which makes the CNN's whole pipeline 14 % faster at 320x240 and 6 % at
+640x480 on `benchmarks/bench_gestures.py`'s clip (4-5 tracks a frame, two steps each; 9.18
+against 10.69 and 10.85 against 11.52 ms of CPU a frame, against a (16, 32, 64) localiser of
+random weights in the same run). Models fitted before keep theirs (their file says which)."""
 
 VIEWS = ("masked", "grey")
 """What the localiser sees of its context square: "masked", the square's moving pixels only

@@ -123,7 +123,7 @@ class TrainConfig:
     pixels) or "grey" (all its grey levels and the moving mask)."""
     localiser_channels: tuple = LOCALISER_CHANNELS
     """`BoxLocaliser.channels` of the localiser fitted: the filters of its three convolutions
-    (`localiser.CHANNELS`: (8, 16, 32) detects as (16, 32, 64) did, in less time)."""
+    (`localiser.CHANNELS`: (8, 16, 32) detected as (16, 32, 64) did, in half the time)."""
     seed: int = 0
     """Seeds the random "none" boxes, the jittered boxes and the SVM solvers."""
     classifier: str = "svm"

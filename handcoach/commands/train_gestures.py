@@ -114,8 +114,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="what the localiser sees of the square about a track: its moving pixels "
                              "(masked, the default) or all its grey levels beside the moving mask (grey)")
     parser.add_argument("--localiser-channels", type=_channels, default=None, metavar="C1,C2,C3",
-                        help="filters of the new localiser's three convolutions (default 8,16,32, which "
-                             "detected as 16,32,64 did in 28%% less time)")
+                        help="filters of the new localiser's three convolutions (default 8,16,32: it "
+                             "detected as 16,32,64 did, its forward pass in half the time)")
     parser.add_argument("--localiser-epochs", type=int, default=None, metavar="N",
                         help="passes over the localiser's training windows (default 8)")
     parser.add_argument("--classifier", choices=("svm", "cnn"), default="svm",
