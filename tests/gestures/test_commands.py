@@ -337,9 +337,9 @@ def test_localiser_for_adds_a_localiser_to_a_model_and_keeps_its_classifier(synt
     assert load_model(base).localiser is None
 
 
-def test_localiser_channels_fits_a_localiser_of_those_filters_and_bad_ones_are_refused(synth_clips, synth_model,
-                                                                                      tmp_path, capsys):
-    from handcoach.gestures import load_model, save_model
+def test_localiser_channels_that_are_malformed_or_without_a_new_fit_are_refused(synth_clips, synth_model, tmp_path,
+                                                                               capsys):
+    from handcoach.gestures import save_model
 
     base = save_model(synth_model, tmp_path / "base")
     out = tmp_path / "small"
@@ -350,8 +350,18 @@ def test_localiser_channels_fits_a_localiser_of_those_filters_and_bad_ones_are_r
         assert "expected three ints >= 1" in capsys.readouterr().err
     assert main(["train-gestures", str(synth_clips), "-o", str(out), "--localiser-channels", "8,16,32"]) == 2
     assert "--localiser-channels is a setting of --localiser" in capsys.readouterr().err
+    assert main(["train-gestures", str(synth_clips), "-o", str(out), "--localiser-from", str(base),
+                 "--localiser-channels", "8,16,32"]) == 2
+    assert "settings of a new fit; --localiser-from reuses a fitted localiser" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_localiser_channels_fits_a_localiser_of_those_filters(synth_clips, synth_model, tmp_path):
     pytest.importorskip("torch")
+    from handcoach.gestures import load_model, save_model
+
+    base = save_model(synth_model, tmp_path / "base")
+    out = tmp_path / "small"
     assert main(["train-gestures", str(synth_clips), "-o", str(out), "--quiet", "--localiser-for", str(base),
                  "--localiser-epochs", "1", "--localiser-channels", "4,8,8"]) == 0
     loc = load_model(out).localiser
