@@ -14,8 +14,8 @@ in units of the tracked box's longer side. The recogniser then reads the track a
 the frame, so that the next frame's track starts nearer the hand.
 
 The network is `cnn`'s (three convolutions with max pooling, two dense layers; four outputs in
-place of the classes), trained with PyTorch on the tracker's boxes near the hand and boxes
-about the annotated one, and kept as plain float32 arrays run by `cnn.forward`: a model with a
+place of the classes; by default half the classifier's filters, `CHANNELS`), trained with
+PyTorch on the tracker's boxes near the hand and boxes about the annotated one, and kept as plain float32 arrays run by `cnn.forward`: a model with a
 localiser stays data, and runs without PyTorch.
 
 Measured (issue 5: five held-out render sets, 245 segments; detection / false alarms per
