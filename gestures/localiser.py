@@ -15,8 +15,9 @@ the frame, so that the next frame's track starts nearer the hand.
 
 The network is `cnn`'s (three convolutions with max pooling, two dense layers; four outputs in
 place of the classes; by default half the classifier's filters, `CHANNELS`), trained with
-PyTorch on the tracker's boxes near the hand and boxes about the annotated one, and kept as plain float32 arrays run by `cnn.forward`: a model with a
-localiser stays data, and runs without PyTorch.
+PyTorch on the tracker's boxes near the hand and boxes about the annotated one, and kept as
+plain float32 arrays run by `cnn.forward`: a model with a localiser stays data, and runs
+without PyTorch.
 
 Measured (issue 5: five held-out render sets, 245 segments; detection / false alarms per
 minute): a localiser fitted on the 200 training clips (103,309 context windows, 8 epochs) added
