@@ -48,6 +48,12 @@ TORCH_MISSING = (
 )
 
 
+def valid_channels(ch) -> bool:
+    """Whether ``ch`` is the filters of the network's three convolutions: three ints > 0."""
+    return (isinstance(ch, (tuple, list)) and len(ch) == 3
+            and all(isinstance(c, int) and not isinstance(c, bool) and c > 0 for c in ch))
+
+
 def _window_shape(n_features, window_shape):
     if window_shape is not None:
         h, w = (int(v) for v in window_shape)
@@ -273,8 +279,7 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
 
     def _check_params(self):
         ch = self.channels
-        if not (isinstance(ch, (tuple, list)) and len(ch) == 3
-                and all(isinstance(c, int) and not isinstance(c, bool) and c > 0 for c in ch)):
+        if not valid_channels(ch):
             raise ValueError(f"The 'channels' parameter of WindowCNN must be three ints > 0. Got {ch!r} instead.")
         for name in ("hidden", "epochs", "batch_size"):
             v = getattr(self, name)

@@ -35,6 +35,7 @@ from sklearn.metrics import balanced_accuracy_score
 from sklearn.model_selection import GroupKFold
 
 from handcoach.gestures.classifier import GestureSVMs
+from handcoach.gestures.cnn import valid_channels
 from handcoach.gestures.descriptor import LBPTransformer
 from handcoach.gestures.localiser import CHANNELS as LOCALISER_CHANNELS, VIEWS
 from handcoach.gestures.model_io import GestureModel
@@ -157,8 +158,7 @@ class TrainConfig:
         if self.classifier not in ("svm", "cnn"):
             raise ValueError(f"The 'classifier' field of TrainConfig must be 'svm' or 'cnn'. Got {self.classifier!r} instead.")
         ch = self.localiser_channels
-        if not (isinstance(ch, (tuple, list)) and len(ch) == 3
-                and all(isinstance(c, int) and not isinstance(c, bool) and c > 0 for c in ch)):
+        if not valid_channels(ch):
             raise ValueError(f"The 'localiser_channels' field of TrainConfig must be three ints > 0. Got {ch!r} instead.")
         object.__setattr__(self, "localiser_channels", tuple(ch))  # a list from JSON reads as the tuple
         if self.localiser_view not in VIEWS:
