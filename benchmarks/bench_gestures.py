@@ -223,42 +223,80 @@ def bench(frames, model, repeats=3):
     return {k: n / v for k, v in best.items()}
 
 
+class _Stages:
+    """Exclusive wall time per stage of a running `GestureRecognizer`: each stage's callable is
+    wrapped in place, and a stage called inside another (a window cut inside the classifier's
+    reading) is counted in its own row only — unless the outer stage is ``whole`` (the
+    localiser's cut of its context squares, which cuts them by `HandFinder.window`)."""
+
+    def __init__(self):
+        self.acc = {}
+        self._stack = []  # [inner time, whole] of the stages running
+
+    def wrap(self, name, fn, whole=False):
+        self.acc.setdefault(name, 0.0)
+
+        def timed(*args, **kwargs):
+            if self._stack and self._stack[-1][1]:
+                return fn(*args, **kwargs)  # part of a whole stage
+            t0 = time.perf_counter()
+            self._stack.append([0.0, whole])
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                dt = time.perf_counter() - t0
+                inner, _ = self._stack.pop()
+                self.acc[name] += dt - inner
+                if self._stack:
+                    self._stack[-1][0] += dt
+        return timed
+
+
+class _Called:
+    """A stage object called as ``obj(...)`` (`MotionROI`, `ColourEdgeROI`), timed; its other
+    attributes are the object's."""
+
+    def __init__(self, obj, timed_call):
+        self._obj, self._call = obj, timed_call
+
+    def __call__(self, *args, **kwargs):
+        return self._call(*args, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(self._obj, name)
+
+
 def profile(frames, model):
-    """Per-stage time of our pipeline (ms per frame)."""
+    """Per-stage time of our pipeline (ms per frame) as `GestureRecognizer.process` runs it:
+    "other" is the rest of the frame (resizing, the decoders, bookkeeping)."""
     from handcoach.gestures import GestureRecognizer
 
     n = len(frames)
     rec = GestureRecognizer(model)
     f = rec.finder
-    ntracks = 0
-    acc = {"resize": 0.0, "motion": 0.0, "edges": 0.0, "track": 0.0, "window": 0.0, "classify": 0.0}
+    st = _Stages()
+    f.motion = _Called(f.motion, st.wrap("motion", f.motion.__call__))
+    f.edges = _Called(f.edges, st.wrap("edges", f.edges.__call__))
+    if f.skin is not None:
+        f.skin.prepare = st.wrap("skin", f.skin.prepare)
+        f.skin.cut = st.wrap("skin", f.skin.cut)
+    f._associate = st.wrap("track", f._associate)
+    f.window = st.wrap("window", f.window)
+    loc = rec._localiser
+    if loc is not None:
+        loc.context = st.wrap("localiser cut", loc.context, whole=True)
+        loc.predict = st.wrap("localiser net", loc.predict)
+    rec.classify_many = st.wrap("classify", rec.classify_many)
+    total, ntracks = 0.0, 0
     for i, fr in enumerate(frames):
-        t = time.perf_counter()
-        small = cv2.resize(fr, f._work, interpolation=cv2.INTER_AREA) if f._size else fr
-        if f._size is None:
-            f(fr, i / 30)
-            continue
-        t1 = time.perf_counter()
-        freeze = [f._grown(tr._state_box(), f.config.freeze_margin) for tr in f.tracks if tr._kf is not None] or None
-        m = f.motion(small, freeze)
-        t2 = time.perf_counter()
-        e = f.edges(small, freeze)
-        t3 = time.perf_counter()
-        f._frame = fr
-        f._moving = cv2.bitwise_or(f.motion.foreground, e.mask)
-        f._associate([c.box for c in m.candidates], i / 30)
-        t4 = time.perf_counter()
-        wins = [f.window(f._to_frame(tr.box)) for tr in f.tracks if tr.box is not None]
-        t5 = time.perf_counter()
-        for win in wins:
-            if win is not None:
-                rec.classify(win)
-        t6 = time.perf_counter()
-        for k, dt in zip(acc, (t1 - t, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5)):
-            acc[k] += dt
-        ntracks += len(wins)
-    print(f"   tracks per frame {ntracks / (n - 1):.2f}")
-    return {k: 1000 * v / (n - 1) for k, v in acc.items()}
+        t0 = time.perf_counter()
+        rec.process(fr, i / 30)
+        total += time.perf_counter() - t0
+        ntracks += len(rec.last.boxes)
+    print(f"   tracks per frame {ntracks / n:.2f}")
+    out = {k: 1000 * v / n for k, v in st.acc.items()}
+    out["other"] = 1000 * total / n - sum(out.values())
+    return out
 
 
 def main(argv=None):
