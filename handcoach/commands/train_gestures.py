@@ -123,6 +123,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "small convolutional network over the windows' pixels (on held-out renders "
                              "4-6 points more detections at equal false alarms, a slower pipeline; needs "
                              "PyTorch to train, not to run; 17 min for 40 clips with --folds 2)")
+    parser.add_argument("--channels", type=_channels, default=None, metavar="C1,C2,C3",
+                        help="--classifier cnn: filters of the network's three convolutions (default 16,32,64)")
     parser.add_argument("--epochs", type=int, default=None, metavar="N",
                         help="passes over the training windows of --classifier cnn (default 12)")
     parser.add_argument("--no-mirror", action="store_true",
@@ -189,6 +191,10 @@ def run(args) -> int:
         if args.epochs < 1:
             raise ValueError(f"--epochs must be >= 1. Got {args.epochs} instead.")
         cnn["epochs"] = args.epochs
+    if args.channels is not None:
+        if args.classifier != "cnn":
+            raise ValueError("--channels is a setting of --classifier cnn.")
+        cnn["channels"] = args.channels
     if args.no_mirror:
         if args.classifier != "cnn":
             raise ValueError("--no-mirror is a setting of --classifier cnn.")
@@ -288,7 +294,7 @@ def run(args) -> int:
 
 
 def _channels(text: str) -> tuple:
-    """``--localiser-channels``: three positive ints separated by commas."""
+    """``--channels``, ``--localiser-channels``: three positive ints separated by commas."""
     try:
         ch = tuple(int(v) for v in text.split(","))
     except ValueError:

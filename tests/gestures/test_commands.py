@@ -501,3 +501,26 @@ def test_box_choice_with_the_cnn_is_a_one_line_error(synth_clips, tmp_path, caps
                  "--classifier", "cnn"]) == 2
     assert "--box-choice" in capsys.readouterr().err
     assert not (tmp_path / "m").exists()
+
+
+def test_cnn_channels_are_a_setting_of_a_cnn_and_malformed_ones_are_refused(synth_clips, tmp_path, capsys):
+    out = tmp_path / "m"
+    assert main(["train-gestures", str(synth_clips), "-o", str(out), "--channels", "8,16,32"]) == 2
+    assert "--channels is a setting of --classifier cnn" in capsys.readouterr().err
+    for bad in ("8,16", "8,0,32"):
+        with pytest.raises(SystemExit):
+            main(["train-gestures", str(synth_clips), "-o", str(out), "--classifier", "cnn", "--channels", bad])
+        assert "expected three ints >= 1" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_cnn_channels_reach_the_network(synth_clips, tmp_path):
+    pytest.importorskip("torch")
+    from handcoach.gestures import load_model
+
+    out = tmp_path / "small"
+    assert main(["train-gestures", str(synth_clips), "-o", str(out), "--quiet", "--classifier", "cnn", "--epochs", "1",
+                 "--threshold", "0", "--channels", "4,8,8"]) == 0
+    clf = load_model(out).classifier
+    assert clf.channels == (4, 8, 8)
+    assert clf.weights_["conv1.w"].shape == (4, 2 * 5 * 5) and clf.weights_["conv3.w"].shape == (8, 8 * 3 * 3)
