@@ -363,3 +363,13 @@ def test_a_cnn_model_keeps_its_mirror_setting_and_files_from_before_it_read_as_w
         assert load_model(path).classifier.mirror is mirror
     _rewrite_header(path, lambda h: h["classifier"].pop("mirror"))  # a model written before the setting
     assert load_model(path).classifier.mirror is False
+
+
+def test_a_cnn_model_with_a_setting_this_handcoach_does_not_know_says_so_not_damaged(synth_model, tmp_path):
+    clf = _random_cnn(side=synth_model.config.window_side)
+    path = save_model(_cnn_model(synth_model, clf), tmp_path / "cnn")
+    _rewrite_header(path, lambda h: h["classifier"].update(rotation=0.6))  # a newer build's setting
+    with pytest.raises(ValueError, match=r"cnn: a CNN model with setting\(s\) \['rotation'\] that this handcoach "
+                                         r"\(.*\) does not know.*retrain it") as err:
+        load_model(path)
+    assert "damaged" not in str(err.value)
