@@ -268,14 +268,11 @@ def _load_svms(path, header, arrays) -> GestureModel:
     return GestureModel(config, descriptor, classifier, header.get("info", {}), box_scorer=scorer)
 
 
-class _NewerModel(ValueError):
-    """A model file this handcoach cannot read because it holds settings it does not know."""
-
-
 def _load_cnn(path, header, arrays) -> GestureModel:
     """The `WindowCNN` model of `load_model` (its header and arrays already read)."""
     from handcoach.gestures.cnn import PixelWindow, WindowCNN, weight_shapes
 
+    unknown = []  # classifier settings this handcoach does not know
     try:
         config = RecognizerConfig.from_dict(header["config"], where=str(path))
         dp = dict(header["descriptor"])
@@ -285,15 +282,6 @@ def _load_cnn(path, header, arrays) -> GestureModel:
         cp = dict(header["classifier"])
         cp.pop("kind")
         unknown = sorted(set(cp) - set(_CNN_PARAMS))
-        if unknown:
-            from handcoach._version import __version__
-
-            # most likely a file from a newer handcoach (or a development build), not a bad file
-            raise _NewerModel(
-                f"{path}: a CNN model with setting(s) {unknown} that this handcoach ({__version__}) does not "
-                f"know (written by handcoach {header.get('handcoach_version', '?')}). Use the handcoach that "
-                f"wrote it, or retrain it with `handcoach train-gestures`."
-            )
         cp["channels"] = tuple(cp["channels"])
         cp.setdefault("mirror", False)  # models from before the mirror were trained without it
         classifier = WindowCNN(**cp, window_shape=window_shape)
@@ -309,9 +297,16 @@ def _load_cnn(path, header, arrays) -> GestureModel:
                 got = "missing" if a is None else f"{a.dtype} {a.shape}"
                 raise ValueError(f"weights 'cnn.{name}' must be finite float32 of shape {shape}; got {got}")
             weights[name] = a
-    except _NewerModel:
-        raise
     except (KeyError, TypeError, ValueError) as exc:
+        if unknown:
+            from handcoach._version import __version__
+
+            # most likely a file from a newer handcoach (or a development build), not a bad file
+            raise ValueError(
+                f"{path}: a CNN model with setting(s) {unknown} that this handcoach ({__version__}) does not "
+                f"know (written by handcoach {header.get('handcoach_version', '?')}). Use the handcoach that "
+                f"wrote it, or retrain it with `handcoach train-gestures`."
+            ) from None
         raise ValueError(f"{path}: damaged gesture model (CNN; {type(exc).__name__}: {exc}).") from None
     descriptor = PixelWindow(window_shape=window_shape)
     descriptor.window_shape_ = window_shape
