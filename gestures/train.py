@@ -599,7 +599,7 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
                 f"(fewer false alarms, fewer detections): `evaluate-gestures` prints the operating "
                 f"points on clips of yours, and `evaluate-gestures ... --threshold T --save-model M` keeps "
                 f"the one you choose" + ("" if cnn else " (a stricter model reads fewer of a teacher's "
-                f"corrections: on the renders, 0.75 taught COACH through the camera worse than 0.5; README)"))
+                f"corrections: on the renders, 0.75 taught COACH through the camera worse than 0.5; docs/gestures.md)"))
     else:
         setting, thr = settings[0], threshold_grid[0]
         why = "asked for none" if config.n_splits == 0 else f"{n_groups} clip(s) with training windows"
