@@ -11,7 +11,7 @@ key-driven annotation editor.
 """
 from .annotate import Annotator, TrackerBoxes, parse_keys
 from .classifier import GestureSVMs
-from .decoder import GESTURE_TO_FEEDBACK, GestureEvent, HoldDecoder, TrackHolds, gestures_for
+from .decoder import GESTURE_TO_FEEDBACK, GestureEvent, HoldDecoder, ScoreSmoother, TrackHolds, gestures_for
 from .descriptor import LBPTransformer
 from .evaluate import evaluate, match_segments
 from .holds import HeldSegment, StillnessConfig, StillnessMeter, tighten
@@ -49,6 +49,7 @@ __all__ = [
     "LBPTransformer",
     "GestureSVMs",
     "HoldDecoder",
+    "ScoreSmoother",
     "TrackHolds",
     "GestureEvent",
     "GESTURE_TO_FEEDBACK",

@@ -45,7 +45,7 @@ from dataclasses import dataclass, replace
 
 from handcoach.gestures.roi import _check_number
 
-__all__ = ["GestureEvent", "HoldDecoder", "TrackHolds", "GESTURE_TO_FEEDBACK", "gestures_for"]
+__all__ = ["GestureEvent", "HoldDecoder", "ScoreSmoother", "TrackHolds", "GESTURE_TO_FEEDBACK", "gestures_for"]
 
 GESTURE_TO_FEEDBACK: dict[str, tuple[str, int] | None] = {
     "positive": ("correction", +1),
@@ -199,6 +199,59 @@ class HoldDecoder:
                 and all(g == named for g, _ in recent) and mean >= self.threshold):
             return named, mean
         return self.none_label, mean
+
+
+class ScoreSmoother:
+    """Each track's gesture scores smoothed over its frames: ``s = alpha * s_last + (1 - alpha) *
+    s_frame``, the first frame of a track taken as it is.
+
+    A held hand whose window reads its gesture on most frames, but not on ``k`` in a row (a dim
+    or noisy picture, a pose turned far), is held on its smoothed scores; a mover read as a
+    gesture on a frame or two is not. ``alpha`` 0 is off. Measured (issue 5: the 200-clip CNN
+    with its localiser, `evaluate-gestures --smooth`) the hold decoder's settings chosen on a
+    sixth set of renders: see `RecognizerConfig.smooth`.
+
+    Parameters
+    ----------
+    alpha : float in [0, 1), default=0.0
+        Weight of the last smoothed scores.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sm = ScoreSmoother(alpha=0.5)
+    >>> sm.update({7: np.array([4.0, 0.0])})[7]
+    array([4., 0.])
+    >>> sm.update({7: np.array([0.0, 2.0]), 8: np.array([1.0, 1.0])})
+    {7: array([2., 1.]), 8: array([1., 1.])}
+    >>> sm.update({8: np.array([3.0, 3.0])})     # track 7 is gone: it starts afresh if it comes back
+    {8: array([2., 2.])}
+    """
+
+    def __init__(self, alpha=0.0):
+        if (isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not math.isfinite(alpha)
+                or not 0 <= alpha < 1):
+            raise ValueError(f"The 'alpha' parameter of ScoreSmoother must be a number in [0, 1). "
+                             f"Got {alpha!r} instead.")
+        self.alpha = float(alpha)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every track."""
+        self._last = {}
+
+    def update(self, scores: dict) -> dict:
+        """``{track_id: scores}`` of this frame -> the same tracks' smoothed scores (the input as
+        it is with ``alpha`` 0). Tracks not given are forgotten."""
+        if not self.alpha:
+            return scores
+        a, last = self.alpha, self._last
+        out = {}
+        for tid, s in scores.items():
+            prev = last.get(tid)
+            out[tid] = s if prev is None else a * prev + (1 - a) * s
+        self._last = out
+        return out
 
 
 class TrackHolds:

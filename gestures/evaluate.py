@@ -63,6 +63,7 @@ from pathlib import Path
 
 import numpy as np
 
+from handcoach.gestures.decoder import ScoreSmoother
 from handcoach.gestures.pipeline import GestureRecognizer, make_decoder
 from handcoach.gestures.roi import box_intersection, box_iou
 
@@ -191,6 +192,7 @@ def _clip_run(recognizer, clip):
     threshold = float(recognizer.model.classifier.threshold)
     steady = bool(recognizer.model.config.decoder.get("steady", False))
     boxed = make_decoder(recognizer.model.config, recognizer.model.classifier.threshold) if boxes else None
+    smoother = ScoreSmoother(recognizer.smoother.alpha)
     frames0, secs0 = recognizer.frames, recognizer.seconds
     try:
         for i, t, frame in clip.frames():
@@ -211,10 +213,15 @@ def _clip_run(recognizer, clip):
                 label, score, named = none, 0.0, none
                 win = recognizer.finder.window(boxes[i]) if i in boxes else None
                 if win is not None:
-                    label, score, s = recognizer.classify(win)
-                    named = recognizer._gestures[int(np.argmax(s))]
+                    _, _, s = recognizer.classify(win)
+                    s = smoother.update({0: s})[0]  # as the pipeline smooths a track's scores
+                    j = int(np.argmax(s))
+                    named, score = recognizer._gestures[j], float(s[j])
+                    label = named if score >= threshold else none
                     boxed_pred.append(label)
                     boxed_frames.append(i)
+                else:
+                    smoother.update({})
                 ev = _decode(boxed, recognizer.model.config, t, [(0, named if steady else label, score)], none)
                 if ev is not None:
                     boxed_events.append((i, ev))

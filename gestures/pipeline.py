@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, field, fields
 import cv2
 import numpy as np
 
-from handcoach.gestures.decoder import GestureEvent, HoldDecoder, TrackHolds
+from handcoach.gestures.decoder import GestureEvent, HoldDecoder, ScoreSmoother, TrackHolds
 from handcoach.gestures.roi import ColourEdgeROI, MotionROI, SkinBox, box_iou
 from handcoach.gestures.tracking import HandTracker
 
@@ -105,6 +105,12 @@ class RecognizerConfig:
     86.3 % with 3.2 against 86.3 % with 3.0). Not the default: at the default threshold it reads
     about as many gestures. Models written before this setting existed read each window once."""
 
+    smooth: float = 0.0
+    """Smooth each track's gesture scores over its frames before the "none" threshold and the
+    hold decoder (`ScoreSmoother`: weight ``smooth`` of the last smoothed scores; 0 = off, as
+    in models written before this setting existed). `evaluate-gestures --smooth A`. Measured:
+    see the module `handcoach.gestures.decoder`'s `ScoreSmoother` and README."""
+
     def __post_init__(self):
         if isinstance(self.working_width, bool) or not isinstance(self.working_width, int) or self.working_width < 16:
             raise ValueError(
@@ -133,6 +139,9 @@ class RecognizerConfig:
                 raise ValueError(
                     f"The '{name}' field of RecognizerConfig must be True or False. Got {getattr(self, name)!r} instead."
                 )
+        s = self.smooth
+        if isinstance(s, bool) or not isinstance(s, (int, float)) or not 0 <= s < 1:  # NaN fails too
+            raise ValueError(f"The 'smooth' field of RecognizerConfig must be a number in [0, 1). Got {s!r} instead.")
         for name in ("motion", "edges", "tracker", "decoder"):
             if not isinstance(getattr(self, name), dict):
                 raise ValueError(f"The '{name}' field of RecognizerConfig must be a dict of parameters.")
@@ -540,6 +549,7 @@ class GestureRecognizer:
         self._box_w = None if scorer is None else np.asarray(scorer[:-1], float)  # the intercept ranks nothing
         self._threshold = float(model.classifier.threshold)
         self._reuse = float(model.config.reuse_tolerance)
+        self.smoother = ScoreSmoother(float(getattr(c, "smooth", 0.0)))
         self.last: FrameResult | None = None
         self._cache = {}
         self.frames = 0
@@ -549,6 +559,7 @@ class GestureRecognizer:
         """Start a new stream (new size, new clip)."""
         self.finder.reset()
         self.decoder.reset()
+        self.smoother.reset()
         self.last = None
         self._cache = {}
 
@@ -609,9 +620,17 @@ class GestureRecognizer:
                 fresh.append((tid, win))
         if fresh:
             for (tid, win), (label, score, s) in zip(fresh, self.classify_many([w for _, w in fresh])):
-                cache[tid] = (win, label, score, self._gestures[int(np.argmax(s))])
+                cache[tid] = (win, label, score, self._gestures[int(np.argmax(s))], s)
+        smoothed = None
+        if self.smoother.alpha:
+            smoothed = self.smoother.update({tid: cache[tid][4] for tid, _, _ in obs.tracks})
         for tid, box, win in obs.tracks:
-            _, label, score, named = cache[tid]
+            _, label, score, named, _ = cache[tid]
+            if smoothed is not None:
+                s = smoothed[tid]
+                j = int(np.argmax(s))
+                named, score = self._gestures[j], float(s[j])
+                label = named if score >= self._threshold else self._classifier.none_label
             # a steady decoder thresholds runs of frames itself: it gets the name, not the label
             seen.append((tid, named if steady else label, score))
             named_scores.append((tid, named, score))

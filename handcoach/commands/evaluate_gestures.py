@@ -27,8 +27,9 @@ hold decoder replayed on the run's track scores), at other hold lengths too (the
 another hold length (frames above the threshold before a hold starts; report.md's table of hold
 lengths shows what each would trade), --release with another number of frames that end a hold,
 --localiser-feedback (a model with a box localiser) with each moved box fused into its
-track's Kalman filter, and --dark-threshold with the motion threshold lowered where the room is
-dark; --save-model then writes the model with them: a stricter model for a
+track's Kalman filter, --dark-threshold with the motion threshold lowered where the room is
+dark, and --smooth with every track's scores smoothed over its frames (a hand read as its
+gesture on most frames, not on k in a row, is held); --save-model then writes the model with them: a stricter model for a
 study that cannot afford false alarms, chosen from figures you have seen (best on clips that
 are not the ones you will report).
 
@@ -38,6 +39,7 @@ example:
   handcoach evaluate-gestures model set1 set2 set3 --report pooled
   handcoach evaluate-gestures model test_clips --report r075 --threshold 0.75 --save-model model_075
   handcoach evaluate-gestures model val_clips --report rk6 --k 6 --release 6 --save-model model_k6
+  handcoach evaluate-gestures model val_clips --report rs --smooth 0.8 --k 8 --threshold 4 --save-model model_s
 """
 
 
@@ -65,12 +67,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run with a motion threshold that falls to T grey levels where the room "
                              "is dark (a dark hand differs from a dark room by less; MotionROI's "
                              "dark_threshold)")
+    parser.add_argument("--smooth", type=float, metavar="A",
+                        help="run with every track's gesture scores smoothed over its frames before the "
+                             "threshold and the hold (weight A of the last smoothed scores, 0 <= A < 1; "
+                             "on held-out renders 0.8 with --k 8 --threshold 4 detected more than a plain "
+                             "hold at as few false alarms: README)")
     parser.add_argument("--mirror-reads", action="store_true",
                         help="read every window as it is and mirrored left to right and average the two "
                              "scores (a second classification per window)")
     parser.add_argument("--save-model", type=Path, metavar="OUT",
-                        help="with --threshold, --k, --release, --localiser-feedback, --dark-threshold or "
-                             "--mirror-reads: write the "
+                        help="with --threshold, --k, --release, --localiser-feedback, --dark-threshold, "
+                             "--smooth or --mirror-reads: write the "
                              "model with them to OUT (a new file; MODEL is left as it is)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -88,15 +95,19 @@ def run(args) -> int:
             raise ValueError(f"--{name} must be a whole number of frames >= 1. Got {v} instead.")
     if args.save_model is not None:
         if args.threshold is None and not decoder and not args.localiser_feedback and args.dark_threshold is None \
-                and not args.mirror_reads:
+                and args.smooth is None and not args.mirror_reads:
             raise ValueError("--save-model writes the model with the settings evaluated; give --threshold T, "
-                             "--k K, --release R, --localiser-feedback, --dark-threshold T or --mirror-reads.")
+                             "--k K, --release R, --localiser-feedback, --dark-threshold T, --smooth A or "
+                             "--mirror-reads.")
         if args.save_model.resolve() == args.model.resolve():
             raise ValueError(f"--save-model {args.save_model}: is MODEL itself; give a new file, MODEL is kept.")
         if args.save_model.is_dir():
             raise ValueError(f"--save-model {args.save_model}: is a folder; give the path of the model file to write.")
     if args.threshold is not None and not math.isfinite(args.threshold):
         raise ValueError(f"--threshold must be a finite number. Got {args.threshold} instead.")
+    if args.smooth is not None and not 0 <= args.smooth < 1:  # NaN fails too
+        raise ValueError(f"--smooth must be a number in [0, 1) (the weight of the last smoothed scores; "
+                         f"0 = off). Got {args.smooth} instead.")
     folders = list(dict.fromkeys(args.clips))  # a folder given twice counts once
     model = load_model(args.model)
     if args.localiser_feedback:
@@ -124,6 +135,10 @@ def run(args) -> int:
         MotionROI(**motion)  # a bad value is named before any clip is read
         print(f"running with the motion threshold down to {args.dark_threshold:g} grey levels where the room is dark")
         model.config = replace(model.config, motion=motion)
+    if args.smooth is not None:
+        print(f"running with every track's scores smoothed over its frames (weight {args.smooth:g} of the "
+              f"last; the model's: {model.config.smooth:g})")
+        model.config = replace(model.config, smooth=float(args.smooth))
     if args.mirror_reads:
         if model.config.mirror_reads:
             print(f"{args.model} reads its windows mirrored too already")
@@ -139,6 +154,7 @@ def run(args) -> int:
             [f"{n} {v}" for n, v in decoder.items()] + \
             (["the localiser's boxes fed back"] if args.localiser_feedback else []) + \
             ([f"dark threshold {args.dark_threshold:g}"] if args.dark_threshold is not None else []) + \
+            ([f"scores smoothed by {args.smooth:g}"] if args.smooth is not None else []) + \
             (["mirrored reads"] if args.mirror_reads else [])
         print(f"wrote {args.save_model} (the model with {', '.join(what)})")
     return 0

@@ -178,6 +178,26 @@ def test_evaluate_gestures_mirror_reads_runs_and_saves_them(synth_clips, synth_m
     assert json.loads((tmp_path / "r1" / "report.json").read_text())["operating_points"] != once["operating_points"]
 
 
+def test_evaluate_gestures_smooth_runs_and_saves_it_and_names_a_bad_value(synth_clips, synth_model, tmp_path,
+                                                                           capsys):
+    from handcoach.gestures import load_model
+
+    model, before, out, printed = _evaluate_and_save(synth_model, synth_clips, tmp_path, capsys, "--smooth", "0.7")
+    assert "smoothed over its frames (weight 0.7 of the last; the model's: 0)" in printed
+    assert "scores smoothed by 0.7" in printed
+    assert load_model(out).config.smooth == 0.7 and load_model(model).config.smooth == 0.0
+    assert model.read_bytes() == before
+    smoothed = json.loads((tmp_path / "r" / "report.json").read_text())
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r1"), "--quiet"]) == 0
+    # the same clips read with their scores smoothed: other operating points
+    assert json.loads((tmp_path / "r1" / "report.json").read_text())["operating_points"] != smoothed["operating_points"]
+    for bad in ("1", "-0.2", "nan"):
+        assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", str(tmp_path / "r2"),
+                     "--smooth", bad]) == 2
+        assert "--smooth must be a number in [0, 1)" in capsys.readouterr().err
+    assert not (tmp_path / "r2").exists()
+
+
 def test_train_gestures_mirror_reads_is_saved_in_the_model(synth_clips, tmp_path):
     from handcoach.gestures import load_model
 

@@ -133,3 +133,24 @@ def test_threshold_must_be_finite():
         HoldDecoder(steady=True, threshold=float("nan"))
     with pytest.raises(ValueError, match="'steady' parameter of HoldDecoder"):
         TrackHolds(steady="yes")
+
+
+def test_score_smoother_weights_the_last_scores_and_forgets_a_track_that_goes():
+    import numpy as np
+
+    from handcoach.gestures import ScoreSmoother
+
+    sm = ScoreSmoother(alpha=0.75)
+    a, b = np.array([8.0, -8.0]), np.array([0.0, 4.0])
+    np.testing.assert_array_equal(sm.update({1: a})[1], a)  # a new track: its scores as they are
+    np.testing.assert_allclose(sm.update({1: b})[1], 0.75 * a + 0.25 * b)
+    assert set(sm.update({2: b})) == {2}
+    np.testing.assert_array_equal(sm.update({1: b, 2: a})[1], b)  # track 1 came back: afresh
+    sm.reset()
+    np.testing.assert_array_equal(sm.update({2: b})[2], b)
+    off = ScoreSmoother()
+    scores = {1: a}
+    assert off.update(scores) is scores and off.update({1: b})[1] is b
+    for bad in (1.0, -0.1, float("nan"), True, "0.5"):
+        with pytest.raises(ValueError, match="'alpha' parameter of ScoreSmoother must be a number in \\[0, 1\\)"):
+            ScoreSmoother(alpha=bad)

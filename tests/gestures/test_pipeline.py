@@ -242,3 +242,52 @@ def test_mirror_reads_is_checked_and_configurations_from_before_read_once():
     old = RecognizerConfig().to_dict()
     del old["mirror_reads"]
     assert RecognizerConfig.from_dict(old).mirror_reads is False
+
+
+def test_smooth_is_checked_and_configurations_from_before_do_not_smooth():
+    for bad in (1.0, -0.5, float("nan"), False):
+        with pytest.raises(ValueError, match="'smooth' field of RecognizerConfig must be a number in \\[0, 1\\)"):
+            RecognizerConfig(smooth=bad)
+    old = RecognizerConfig().to_dict()
+    del old["smooth"]
+    assert RecognizerConfig.from_dict(old).smooth == 0.0
+
+
+def test_a_smoothing_recogniser_reads_each_track_at_its_smoothed_scores(synth_clips, synth_model):
+    """Every track's label and score on every frame are those of the running mean
+    ``a * last + (1 - a) * this frame's`` of its windows' scores, the threshold applied after."""
+    from dataclasses import replace
+
+    alpha = 0.6
+    rec = GestureRecognizer(replace(synth_model, config=replace(synth_model.config, smooth=alpha)))
+    raw_of = {}
+    classify_many = rec.classify_many
+
+    def spy(windows):
+        out = classify_many(windows)
+        raw_of.update({id(w): r[2] for w, r in zip(windows, out)})
+        return out
+
+    rec.classify_many = spy
+    clip = list_clips(synth_clips)[0]
+    expected, last, raw, checked, differ = {}, {}, {}, 0, 0
+    threshold, none = synth_model.classifier.threshold, synth_model.classifier.none_label
+    gestures = list(synth_model.classifier.gestures_)
+    for _, t, frame in clip.frames():
+        raw_of.clear()
+        rec.process(frame, t)
+        now = {}
+        for tid, _, win in rec.last.observation.tracks:
+            raw[tid] = raw_of.get(id(win), raw.get(tid))  # an unchanged window keeps its reading
+            now[tid] = raw[tid] if tid not in last else alpha * last[tid] + (1 - alpha) * raw[tid]
+        last = now
+        for tid, named, score in rec.last.tracks:
+            j = int(np.argmax(now[tid]))
+            assert named == gestures[j] and score == pytest.approx(now[tid][j])
+            checked += 1
+            differ += abs(score - float(np.max(raw[tid]))) > 1e-6
+        label = rec.last.label
+        best = max(rec.last.tracks, key=lambda o: o[2], default=None)
+        if best is not None:
+            assert label == (best[1] if best[2] >= threshold else none)
+    assert checked > 50 and differ > 10  # the smoothing changed scores, on many frames
