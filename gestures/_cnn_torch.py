@@ -76,11 +76,13 @@ def _augment(torch, x, gen, mirror=False):
     return torch.cat([grey, x[:, 1:]], dim=1)
 
 
-def _fingerprint(est, inputs, y, n_classes) -> dict:
+def _fingerprint(est, windows, y, n_classes) -> dict:
     """What a checkpoint must match to be resumed: the settings that shape the training and a
-    digest of its data."""
+    digest of its data (the windows as float32, whatever their dtype: the same windows are the
+    same training)."""
     h = hashlib.blake2b(digest_size=16)
-    h.update(np.ascontiguousarray(inputs).reshape(-1).view(np.uint8))
+    for i in range(0, len(windows), 65536):  # no float32 copy of them all
+        h.update(np.ascontiguousarray(windows[i:i + 65536], dtype=np.float32).reshape(-1).view(np.uint8))
     h.update(np.ascontiguousarray(y, dtype=np.int64).tobytes())
     return {
         "settings": {"channels": [int(c) for c in est.channels], "hidden": int(est.hidden),
@@ -88,7 +90,7 @@ def _fingerprint(est, inputs, y, n_classes) -> dict:
                      "learning_rate": float(est.learning_rate), "weight_decay": float(est.weight_decay),
                      "augment": bool(est.augment), "mirror": bool(est.mirror), "random_state": int(est.random_state),
                      "window_shape": [int(v) for v in est.window_shape_], "n_classes": int(n_classes)},
-        "data": {"shape": [int(v) for v in inputs.shape], "digest": h.hexdigest()},
+        "data": {"shape": [len(windows), 2, *(int(v) for v in est.window_shape_)], "digest": h.hexdigest()},
     }
 
 
@@ -148,30 +150,42 @@ def load_checkpoint(path: Path, fingerprint, net, opt, sched, gen, torch):
     return int(header["epoch"]), list(header["losses"])
 
 
-def train(est, inputs: np.ndarray, y: np.ndarray, n_classes: int, torch, checkpoint=None) -> dict:
-    """Fit the network of ``est`` (a `WindowCNN`) on ``inputs`` (n, 2, h, w) and class indices
-    ``y``; returns its weights in `cnn.forward`'s layout.
+def train(est, windows: np.ndarray, y: np.ndarray, n_classes: int, torch, checkpoint=None) -> dict:
+    """Fit the network of ``est`` (a `WindowCNN`) on flattened ``windows`` (n, h*w: grey levels,
+    0 = background; uint8 or float32) and class indices ``y``; returns its weights in
+    `cnn.forward`'s layout. Each batch's windows become the network's input
+    (`cnn.window_inputs`) as the batch is drawn, so the training holds the windows as they are
+    and no ``(n, 2, h, w)`` float32 array of them all (`benchmarks/bench_cnn_memory.py --fit`);
+    the inputs are the same, window for window, as those of all the windows at once.
 
     ``checkpoint``: a ``.npz`` path written after every epoch; if it holds this training (same
     settings and data) stopped part way, the training goes on from its last epoch."""
     from tqdm.auto import tqdm
 
+    from handcoach.gestures.cnn import window_inputs
+
     torch.manual_seed(int(est.random_state))
     gen = torch.Generator().manual_seed(int(est.random_state))
     net = _network(torch, tuple(est.channels), int(est.hidden), est.window_shape_, n_classes)
-    X = torch.from_numpy(np.ascontiguousarray(inputs))
+    windows = np.ascontiguousarray(windows)
+    shape = tuple(est.window_shape_)
+
+    def X(b):  # the network's input of the windows ``b`` (an index tensor)
+        return torch.from_numpy(window_inputs(windows[b.numpy()], shape))
+
+    X.n = len(windows)
     Y = torch.from_numpy(y.astype(np.int64))
     counts = np.bincount(y, minlength=n_classes).astype(np.float64)
     weight = torch.tensor(len(y) / (n_classes * np.maximum(counts, 1)), dtype=torch.float32)
     opt = torch.optim.Adam(net.parameters(), lr=est.learning_rate / 3, weight_decay=est.weight_decay)
     bs = int(est.batch_size)
-    steps = int(est.epochs) * -(-len(X) // bs)
+    steps = int(est.epochs) * -(-X.n // bs)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=est.learning_rate, total_steps=steps)
     loss_fn = torch.nn.CrossEntropyLoss(weight=weight)
     start, losses = 0, []
     if checkpoint is not None:
         checkpoint = Path(checkpoint)
-        fingerprint = _fingerprint(est, inputs, y, n_classes)
+        fingerprint = _fingerprint(est, windows, y, n_classes)
         resumed = load_checkpoint(checkpoint, fingerprint, net, opt, sched, gen, torch)
         if resumed is not None:
             start, losses = resumed
@@ -194,21 +208,24 @@ def train(est, inputs: np.ndarray, y: np.ndarray, n_classes: int, torch, checkpo
 
 
 def _epochs(torch, net, X, Y, loss_fn, augment, opt, sched, gen, bs, epochs, losses, bar, after_epoch=None):
-    """The training loop: each epoch one pass over ``X`` in random batches of ``bs``
-    (``augment(xb, yb)`` -> the batch the net sees); its mean loss appended to ``losses``."""
+    """The training loop: each epoch one pass over the inputs in random batches of ``bs``
+    (``augment(xb, yb)`` -> the batch the net sees); its mean loss appended to ``losses``.
+    ``X``: the inputs (a tensor), or a function of a batch's indices giving its inputs, with
+    their number as ``X.n``."""
+    n = X.n if callable(X) else len(X)
     for epoch in epochs:
-        order = torch.randperm(len(X), generator=gen)
+        order = torch.randperm(n, generator=gen)
         total = 0.0
-        for i in range(0, len(X), bs):
+        for i in range(0, n, bs):
             b = order[i:i + bs]
-            xb, yb = augment(X[b], Y[b])
+            xb, yb = augment(X(b) if callable(X) else X[b], Y[b])
             loss = loss_fn(net(xb), yb)
             opt.zero_grad()
             loss.backward()
             opt.step()
             sched.step()
             total += loss.item() * len(b)
-        losses.append(total / len(X))
+        losses.append(total / n)
         if after_epoch is not None:
             after_epoch(epoch)
         bar.update(1)

@@ -77,6 +77,17 @@ faster). A training of 400 clips (330,071 windows) peaked at 20.0 GB before and 
 it (`/usr/bin/time -v`, issue 5's closing note)."""
 
 
+LOGIT_CHUNK = 512
+"""`WindowCNN.logits` reads this many windows at a time: the forward pass's im2col copies hold
+about 0.5 MB a window of 48 x 48 (the first convolution's 5 x 5 columns of both channels), so a
+cross-validation fold of 16,000 windows read at once held 7 GB of them; in chunks of 512, 0.24
+GB, at the same speed (each window is its own matrix product either way)."""
+
+_WINDOW_DTYPES = [np.float32, np.uint8]
+"""What `WindowCNN` and `PixelWindow` keep their windows as: uint8 as they are (a quarter of
+float32's memory: `benchmarks/bench_cnn_memory.py --fit`), anything else as float32."""
+
+
 def window_inputs(X, window_shape) -> np.ndarray:
     """Flattened windows ``(n, h*w)`` (grey levels, 0 = background) -> network input
     ``(n, 2, h, w)`` float32: grey standardised over the non-zero pixels, and the mask."""
@@ -196,7 +207,7 @@ class PixelWindow(TransformerMixin, BaseEstimator):
         self.window_shape = window_shape
 
     def fit(self, X, y=None):
-        X = validate_data(self, X, dtype=np.float32)
+        X = validate_data(self, X, dtype=_WINDOW_DTYPES)
         self.window_shape_ = _window_shape(X.shape[1], self.window_shape)
         self._prepare()
         return self
@@ -206,7 +217,7 @@ class PixelWindow(TransformerMixin, BaseEstimator):
 
     def transform(self, X):
         check_is_fitted(self, "window_shape_")
-        return validate_data(self, X, reset=False, dtype=np.float32)
+        return validate_data(self, X, reset=False, dtype=_WINDOW_DTYPES)  # uint8 windows stay uint8
 
     def describe(self, window: np.ndarray) -> np.ndarray:
         """One window (already the model's size) -> its row."""
@@ -303,7 +314,7 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
         (plain arrays and JSON, no pickle); a fit stopped part way and started again with the
         same path, settings and data goes on from its last epoch to the same weights."""
         self._check_params()
-        X, y = validate_data(self, X, y, dtype=np.float32)
+        X, y = validate_data(self, X, y, dtype=_WINDOW_DTYPES)  # uint8 windows stay uint8
         check_classification_targets(y)
         shape = _window_shape(X.shape[1], self.window_shape)
         if shape[0] % 8 or shape[1] % 8:
@@ -319,8 +330,7 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
 
         self.window_shape_ = shape
         y_idx = np.searchsorted(self.classes_, y)
-        self.weights_ = _cnn_torch.train(self, window_inputs(X, shape), y_idx, len(self.classes_), torch,
-                                         checkpoint=checkpoint)
+        self.weights_ = _cnn_torch.train(self, X, y_idx, len(self.classes_), torch, checkpoint=checkpoint)
         self._prepare()
         return self
 
@@ -333,8 +343,12 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
         self._none_col = int(np.flatnonzero(self.classes_ == self.none_label)[0]) if has_none else None
 
     def logits(self, X) -> np.ndarray:
-        """The network's logits ``(n, n_classes)`` of flattened windows (no validation)."""
-        return forward(self.weights_, window_inputs(X, self.window_shape_))
+        """The network's logits ``(n, n_classes)`` of flattened windows (no validation), `LOGIT_CHUNK`
+        windows at a time."""
+        if len(X) <= LOGIT_CHUNK:
+            return forward(self.weights_, window_inputs(X, self.window_shape_))
+        return np.concatenate([forward(self.weights_, window_inputs(X[i:i + LOGIT_CHUNK], self.window_shape_))
+                               for i in range(0, len(X), LOGIT_CHUNK)])
 
     def scores(self, X) -> np.ndarray:
         """Gesture scores ``(n, n_gestures)``: each gesture's logit minus the none logit (without a

@@ -373,3 +373,39 @@ def test_a_cnn_model_with_a_setting_this_handcoach_does_not_know_says_so_not_dam
                                          r"\(.*\) does not know.*retrain it") as err:
         load_model(path)
     assert "damaged" not in str(err.value)
+
+
+def test_logits_read_in_chunks_are_those_of_all_the_windows_at_once(monkeypatch):
+    from handcoach.gestures import cnn
+
+    clf = _random_cnn(seed=5)
+    X = np.random.default_rng(5).integers(0, 256, (23, 16 * 16)).astype(np.uint8)
+    calls = []
+    real = cnn.forward
+    monkeypatch.setattr(cnn, "forward", lambda w, x: calls.append(len(x)) or real(w, x))
+    monkeypatch.setattr(cnn, "LOGIT_CHUNK", 10)
+    chunked = clf.logits(X)
+    assert calls == [10, 10, 3]
+    # the same to float32's rounding (a matrix product of other rows may round otherwise)
+    np.testing.assert_allclose(chunked, real(clf.weights_, window_inputs(X, (16, 16))), rtol=1e-5, atol=1e-4)
+
+
+def test_pixel_windows_keep_uint8_windows_as_they_are_and_make_the_rest_float32():
+    X = np.random.default_rng(6).integers(0, 256, (4, 64)).astype(np.uint8)
+    assert PixelWindow().fit_transform(X).dtype == np.uint8
+    assert PixelWindow().fit_transform(X.astype(np.float64)).dtype == np.float32
+
+
+def test_a_cnn_learns_the_same_weights_from_uint8_windows_as_from_their_float32_copy():
+    pytest.importorskip("torch")
+    rng = np.random.default_rng(7)
+    X = (rng.integers(1, 256, (300, 16 * 16)) * (rng.random((300, 256)) < 0.6)).astype(np.uint8)
+    y = CLASSES[rng.integers(0, len(CLASSES), 300)]
+
+    def fit(X):
+        return WindowCNN(channels=(4, 4, 8), hidden=8, epochs=1, batch_size=64, window_shape=(16, 16)).fit(X, y)
+
+    a, b = fit(X), fit(X.astype(np.float32))
+    assert a.weights_.keys() == b.weights_.keys()
+    for k in a.weights_:
+        np.testing.assert_array_equal(a.weights_[k], b.weights_[k])
