@@ -207,9 +207,12 @@ class ScoreSmoother:
 
     A held hand whose window reads its gesture on most frames, but not on ``k`` in a row (a dim
     or noisy picture, a pose turned far), is held on its smoothed scores; a mover read as a
-    gesture on a frame or two is not. ``alpha`` 0 is off. Measured (issue 5: the 200-clip CNN
-    with its localiser, `evaluate-gestures --smooth`) the hold decoder's settings chosen on a
-    sixth set of renders: see `RecognizerConfig.smooth`.
+    gesture on a frame or two is not. ``alpha`` 0 is off. Measured (issue 5, docs/gestures.md: the
+    200-clip CNN with its localiser; alpha 0.8, k = 8 and threshold 4 chosen on a sixth set of
+    renders): on the five held-out sets 88.1 % of the gestures detected with 1.17 false alarms
+    per minute, against 83.6 % with 0.54 for the plain hold chosen the same way (k = 10,
+    threshold 4) — about on the plain holds' curve there (k = 8, threshold 3: 88.0 % with 1.35),
+    above it on three other sets; at the annotated boxes 95.9 % with 0.10 against 94.3 % with 0.40.
 
     Parameters
     ----------

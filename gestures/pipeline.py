@@ -108,8 +108,9 @@ class RecognizerConfig:
     smooth: float = 0.0
     """Smooth each track's gesture scores over its frames before the "none" threshold and the
     hold decoder (`ScoreSmoother`: weight ``smooth`` of the last smoothed scores; 0 = off, as
-    in models written before this setting existed). `evaluate-gestures --smooth A`. Measured:
-    see the module `handcoach.gestures.decoder`'s `ScoreSmoother` and README."""
+    in models written before this setting existed). `evaluate-gestures --smooth A`; measured in
+    `ScoreSmoother`'s notes. Not the default: on the five held-out renders it moved the CNN's
+    operating point along its curve more than it raised the curve."""
 
     def __post_init__(self):
         if isinstance(self.working_width, bool) or not isinstance(self.working_width, int) or self.working_width < 16:

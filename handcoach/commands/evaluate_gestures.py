@@ -70,8 +70,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--smooth", type=float, metavar="A",
                         help="run with every track's gesture scores smoothed over its frames before the "
                              "threshold and the hold (weight A of the last smoothed scores, 0 <= A < 1; "
-                             "on held-out renders 0.8 with --k 8 --threshold 4 detected more than a plain "
-                             "hold at as few false alarms: README)")
+                             "on held-out renders the 200-clip CNN at 0.8 with --k 8 --threshold 4 "
+                             "detected 3-9 points more than with a plain hold of 10 frames, with as many "
+                             "or more false alarms: docs/gestures.md)")
     parser.add_argument("--mirror-reads", action="store_true",
                         help="read every window as it is and mirrored left to right and average the two "
                              "scores (a second classification per window)")
