@@ -85,7 +85,11 @@ GB, at the same speed (each window is its own matrix product either way)."""
 
 _WINDOW_DTYPES = [np.float32, np.uint8]
 """What `WindowCNN` and `PixelWindow` keep their windows as: uint8 as they are (a quarter of
-float32's memory: `benchmarks/bench_cnn_memory.py --fit`), anything else as float32."""
+float32's memory), anything else as float32. With each batch's inputs made as it is drawn, a
+one-epoch fit on 100,000 windows of 48 x 48 peaked at 1.59 GB resident against 3.51 GB for the
+float32 rows and all the inputs made up front (`benchmarks/bench_cnn_memory.py --fit --windows
+100000`, each in a fresh process; 324 s against 251, the two run one after the other beside
+other work, so the times are not comparable)."""
 
 
 def window_inputs(X, window_shape) -> np.ndarray:
