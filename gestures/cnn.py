@@ -349,8 +349,6 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
     def logits(self, X) -> np.ndarray:
         """The network's logits ``(n, n_classes)`` of flattened windows (no validation), `LOGIT_CHUNK`
         windows at a time."""
-        if len(X) <= LOGIT_CHUNK:
-            return forward(self.weights_, window_inputs(X, self.window_shape_))
         return np.concatenate([forward(self.weights_, window_inputs(X[i:i + LOGIT_CHUNK], self.window_shape_))
                                for i in range(0, len(X), LOGIT_CHUNK)])
 

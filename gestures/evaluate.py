@@ -214,10 +214,8 @@ def _clip_run(recognizer, clip):
                 win = recognizer.finder.window(boxes[i]) if i in boxes else None
                 if win is not None:
                     _, _, s = recognizer.classify(win)
-                    s = smoother.update({0: s})[0]  # as the pipeline smooths a track's scores
-                    j = int(np.argmax(s))
-                    named, score = recognizer._gestures[j], float(s[j])
-                    label = named if score >= threshold else none
+                    # as the pipeline smooths a track's scores
+                    label, score, named = recognizer.decide(smoother.update({0: s})[0])
                     boxed_pred.append(label)
                     boxed_frames.append(i)
                 else:

@@ -579,10 +579,14 @@ class GestureRecognizer:
         S = read_scores(self._classifier, self._descriptor, windows, self.model.config.mirror_reads)
         if self._mask is not None:
             S = S + self._mask
-        best = S.argmax(axis=1)
-        none = self._classifier.none_label
-        return [(self._gestures[i] if s[i] >= self._threshold else none, float(s[i]), s)
-                for i, s in zip(best.tolist(), S)]
+        return [(*self.decide(s)[:2], s) for s in S]
+
+    def decide(self, scores: np.ndarray) -> tuple[str, float, str]:
+        """``(label, score, named)`` of one window's gesture scores: the best gesture (named),
+        its score, and the label — that gesture at the "none" threshold or above, else none."""
+        j = int(np.argmax(scores))
+        named, score = self._gestures[j], float(scores[j])
+        return (named if score >= self._threshold else self._classifier.none_label), score, named
 
     def _choose_box(self, tid, box, win):
         """``(tid, box, window)`` at the candidate box about the track's that the model's box
@@ -621,17 +625,14 @@ class GestureRecognizer:
                 fresh.append((tid, win))
         if fresh:
             for (tid, win), (label, score, s) in zip(fresh, self.classify_many([w for _, w in fresh])):
-                cache[tid] = (win, label, score, self._gestures[int(np.argmax(s))], s)
+                cache[tid] = (win, label, score, self.decide(s)[2], s)
         smoothed = None
         if self.smoother.alpha:
             smoothed = self.smoother.update({tid: cache[tid][4] for tid, _, _ in obs.tracks})
         for tid, box, win in obs.tracks:
             _, label, score, named, _ = cache[tid]
             if smoothed is not None:
-                s = smoothed[tid]
-                j = int(np.argmax(s))
-                named, score = self._gestures[j], float(s[j])
-                label = named if score >= self._threshold else self._classifier.none_label
+                label, score, named = self.decide(smoothed[tid])
             # a steady decoder thresholds runs of frames itself: it gets the name, not the label
             seen.append((tid, named if steady else label, score))
             named_scores.append((tid, named, score))
