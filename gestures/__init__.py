@@ -15,7 +15,8 @@ from .decoder import GESTURE_TO_FEEDBACK, GestureEvent, HoldDecoder, ScoreSmooth
 from .descriptor import LBPTransformer
 from .evaluate import evaluate, match_segments
 from .holds import HeldSegment, StillnessConfig, StillnessMeter, tighten
-from .model_io import MODEL_FORMAT, MODEL_VERSION, GestureModel, load_model, save_model
+from .model_io import (BUILTIN, MODEL_FORMAT, MODEL_VERSION, GestureModel, builtin_models, load_model, model_file,
+                       save_model)
 from .pipeline import FrameResult, GestureRecognizer, HandFinder, HandObservation, RecognizerConfig, iter_capture
 from .publisher import GestureFeedbackPublisher
 from .recording import (Prompt, ScheduleConfig, open_camera, phase_at, prompt_schedule,
@@ -64,6 +65,9 @@ __all__ = [
     "GestureModel",
     "save_model",
     "load_model",
+    "model_file",
+    "builtin_models",
+    "BUILTIN",
     "MODEL_FORMAT",
     "MODEL_VERSION",
     "TrainConfig",

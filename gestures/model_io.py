@@ -18,6 +18,9 @@ The file at exactly the path given (no suffix added) holds:
 
 `load_model` opens it with ``allow_pickle=False`` (nothing in it can execute), checks the format
 name and version and every array's shape, and names the file in every error.
+
+Models that come with handcoach live in this package's ``models/`` folder and are named
+``builtin:NAME`` wherever a model file is asked for (`builtin_models`, `model_file`).
 """
 from __future__ import annotations
 
@@ -34,10 +37,16 @@ from handcoach.gestures.classifier import GestureSVMs
 from handcoach.gestures.descriptor import LBPTransformer
 from handcoach.gestures.pipeline import RecognizerConfig
 
-__all__ = ["GestureModel", "save_model", "load_model", "MODEL_FORMAT", "MODEL_VERSION"]
+__all__ = ["GestureModel", "save_model", "load_model", "model_file", "builtin_models", "BUILTIN",
+           "MODEL_FORMAT", "MODEL_VERSION"]
 
 MODEL_FORMAT = "handcoach-gesture-model"
 MODEL_VERSION = 1
+
+BUILTIN = "builtin:"
+"""The prefix that names a model which comes with handcoach: ``builtin:cnn200``."""
+
+_BUILTIN_DIR = Path(__file__).with_name("models")
 
 _DESCRIPTOR_PARAMS = ("P", "R", "method", "grid", "mask_zero", "hog_cell", "ternary")
 _CLASSIFIER_PARAMS = ("C", "threshold", "none_label", "class_weight", "max_iter")
@@ -137,8 +146,39 @@ def _jsonable(v):
     return v
 
 
+def builtin_models() -> dict[str, Path]:
+    """The gesture models that come with handcoach: name -> file (``builtin:NAME`` names one).
+
+    ``cnn200``: the CNN with its box localiser, trained on 200 of ``handcoach render-clips``'
+    clips (how, and what it detects on renders it was not trained on: ``docs/gestures.md``,
+    "The built-in model"). Running it needs only numpy.
+    """
+    return {p.stem: p for p in sorted(_BUILTIN_DIR.glob("*.npz"))}
+
+
+def model_file(spec) -> Path:
+    """The file of a model given as a path or as ``builtin:NAME`` (`builtin_models`).
+
+    Raises
+    ------
+    ValueError
+        If ``spec`` names a built-in model that handcoach does not have (the message lists those
+        it has).
+    """
+    text = os.fspath(spec)
+    if not text.startswith(BUILTIN):
+        return Path(spec)
+    name = text[len(BUILTIN):]
+    models = builtin_models()
+    if name not in models:
+        have = ", ".join(BUILTIN + n for n in models) or "none"
+        raise ValueError(f"{text}: handcoach has no built-in gesture model of that name (it has: {have}).")
+    return models[name]
+
+
 def load_model(path) -> GestureModel:
-    """Read a model written by `save_model` / ``handcoach train-gestures``.
+    """Read a model written by `save_model` / ``handcoach train-gestures``, or a built-in one
+    (``builtin:NAME``, `model_file`).
 
     Raises
     ------
@@ -146,9 +186,10 @@ def load_model(path) -> GestureModel:
         If ``path`` does not exist.
     ValueError
         If the file is not a handcoach gesture model, comes from another format version, or is
-        damaged; the message names the file.
+        damaged, or ``path`` names a built-in model handcoach does not have; the message names
+        the file.
     """
-    path = Path(path)
+    path = model_file(path)
     if not path.exists():
         raise FileNotFoundError(f"{path}: no such model file (write one with `handcoach train-gestures`).")
     if path.is_dir():

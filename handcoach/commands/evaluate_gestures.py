@@ -5,6 +5,8 @@ import argparse
 import math
 from pathlib import Path
 
+from handcoach.commands import model_arg
+
 NAME = "evaluate-gestures"
 HELP = "run a trained gesture recogniser on annotated clips: detection rate, false alarms, latency"
 DESCRIPTION = """\
@@ -44,7 +46,9 @@ example:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("model", type=Path, metavar="MODEL", help="model file from train-gestures")
+    parser.add_argument("model", type=model_arg, metavar="MODEL",
+                        help="model file from train-gestures, or builtin:cnn200 (the CNN that comes "
+                             "with handcoach)")
     parser.add_argument("clips", type=Path, nargs="+", metavar="CLIPS",
                         help="one or more folders of annotated clips (several: one pooled report)")
     parser.add_argument("--report", type=Path, required=True, metavar="DIR", help="report folder to write")

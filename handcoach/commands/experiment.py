@@ -5,6 +5,8 @@ import argparse
 import os
 from pathlib import Path
 
+from handcoach.commands import model_arg
+
 NAME = "experiment"
 HELP = "run the paper's Table 1 (and Figs. 3-4) with simulated subjects: resumable, parallel, or on Dask"
 DESCRIPTION = """\
@@ -81,8 +83,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="Dask distributed scheduler address (tcp://host:8786); its workers must "
                              "see DIR at the same path and have handcoach installed")
-    parser.add_argument("--gestures", type=Path, metavar="MODEL",
-                        help="gesture recogniser model (from `handcoach train-gestures`) for the "
+    parser.add_argument("--gestures", type=model_arg, metavar="MODEL",
+                        help="gesture recogniser model (from `handcoach train-gestures`, or builtin:cnn200) for the "
                              "cartpole-camera column; without it that column is left out")
     parser.add_argument("--keep-checkpoints", default=None, metavar="all|N",
                         help="keep the learner weights of every Nth episode and the last of each "

@@ -5,6 +5,8 @@ import argparse
 import json
 from pathlib import Path
 
+from handcoach.commands import model_arg
+
 NAME = "simulate"
 HELP = "teach cart-pole or dribbling with a simulated teacher (or run SARSA) into a session folder"
 DESCRIPTION = """\
@@ -57,8 +59,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="how the teacher's signal reaches the learner: keyboard (the signal "
                              "itself, default) or camera (shown as a rendered hand gesture and "
                              "read back by the recogniser; needs --gestures)")
-    parser.add_argument("--gestures", type=Path, metavar="MODEL",
-                        help="gesture model for --channel camera (from `handcoach train-gestures`)")
+    parser.add_argument("--gestures", type=model_arg, metavar="MODEL",
+                        help="gesture model for --channel camera (from `handcoach train-gestures`, or "
+                             "builtin:cnn200)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

@@ -6,6 +6,8 @@ import json
 import time
 from pathlib import Path
 
+from handcoach.commands import model_arg
+
 NAME = "teach"
 HELP = "teach cart-pole or dribbling from a gesture video, a live camera or the keyboard"
 DESCRIPTION = """\
@@ -46,8 +48,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     how.add_argument("--keyboard", action="store_true", help="teach live with the keyboard")
     parser.add_argument("--env", choices=_ENVS, default="cartpole", help="the problem (default cartpole)")
     parser.add_argument("--learner", choices=_LEARNERS, default="coach", help="the learner (default coach)")
-    parser.add_argument("--gestures", type=Path, metavar="MODEL",
-                        help="gesture model (from `handcoach train-gestures`); needed with --video/--camera")
+    parser.add_argument("--gestures", type=model_arg, metavar="MODEL",
+                        help="gesture model (from `handcoach train-gestures`, or builtin:cnn200, the CNN that "
+                             "comes with handcoach); needed with --video/--camera")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="new session folder (absent or empty)")
     parser.add_argument("--loop", action="store_true", help="--video: go round again at its end")
     parser.add_argument("--episodes", type=int, metavar="N",

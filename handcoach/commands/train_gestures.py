@@ -6,6 +6,8 @@ import math
 import shutil
 from pathlib import Path
 
+from handcoach.commands import model_arg
+
 NAME = "train-gestures"
 HELP = "train the gesture recogniser (LBP histograms + five SVMs, or a CNN) from annotated clip folders"
 DESCRIPTION = """\
@@ -98,12 +100,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "annotated boxes), then cut and read every track's window at the box it gives "
                              "(either classifier; needs PyTorch to train, not to run; a second pass over "
                              "the clips and a slower pipeline)")
-    parser.add_argument("--localiser-for", type=Path, default=None, metavar="MODEL",
+    parser.add_argument("--localiser-for", type=model_arg, default=None, metavar="MODEL",
                         help="train only a localiser (on CLIPS, with MODEL's recogniser settings) and write "
                              "MODEL with it to -o; MODEL's classifier is kept as it is, reading every track "
                              "at the box the localiser gives (--frame-step, --seed, --localiser-epochs and "
                              "--localiser-steps apply)")
-    parser.add_argument("--localiser-from", type=Path, default=None, metavar="MODEL",
+    parser.add_argument("--localiser-from", type=model_arg, default=None, metavar="MODEL",
                         help="cut and read every track's window through the localiser of MODEL (one "
                              "fitted by --localiser or --localiser-for, with the same recogniser settings "
                              "as this training's) and keep it in the model: no new fit")
