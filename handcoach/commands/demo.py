@@ -14,6 +14,8 @@ import shutil
 import time
 from pathlib import Path
 
+from handcoach.commands import model_arg
+
 NAME = "demo"
 HELP = "the whole chain end to end: render clips, train the recogniser, teach cart-pole by gestures"
 DESCRIPTION = """\
@@ -36,6 +38,7 @@ reuses the clips and the model (--fresh renders and trains again).
 example:
   handcoach demo
   handcoach demo --out /tmp/demo --episodes 20
+  handcoach demo --gestures builtin:cnn200 --out /tmp/demo-cnn   # the built-in CNN reads the gestures
 """
 
 
@@ -54,6 +57,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="episodes of the keyboard-channel comparison (default 40; 0 skips it)")
     parser.add_argument("--no-replay", action="store_true", help="skip step 5")
     parser.add_argument("--fresh", action="store_true", help="render and train again even if --out has them")
+    parser.add_argument("--gestures", type=model_arg, default=None, metavar="MODEL",
+                        help="teach through this recogniser (a model file, or builtin:cnn200, the CNN that "
+                             "comes with handcoach) instead of rendering clips and training one (steps 2-3)")
 
 
 def run(args) -> int:
@@ -62,6 +68,10 @@ def run(args) -> int:
     out = args.out
     if out.exists() and not out.is_dir():
         raise ValueError(f"{out}: exists and is not a folder; choose another --out.")
+    if args.gestures is not None:
+        from handcoach.gestures import load_model
+
+        load_model(args.gestures)  # not a model: a clear error now, before any work
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
 
@@ -71,7 +81,11 @@ def run(args) -> int:
     stage(1, "the two problems with their reference controllers")
     demo_reference_controllers(seed=args.seed)
 
-    model_path = _clips_and_model(args, out, stage)
+    if args.gestures is None:
+        model_path = _clips_and_model(args, out, stage)
+    else:
+        model_path = args.gestures
+        print(f"\n[2-3/5] no clips rendered, no training: teaching through {model_path}")
 
     stage(4, f"teaching cart-pole with COACH through the camera channel (subject {args.subject}, "
              f"{args.episodes} episodes of at most {args.max_steps} steps)")
@@ -89,7 +103,8 @@ def run(args) -> int:
 
     total = time.perf_counter() - start
     print(f"\ndone in {total:.0f} s. Everything is in {out}/:")
-    print(f"  clips/ (training clips)  model (the recogniser)  {video.name} (what the teacher showed)")
+    trained = "clips/ (training clips)  model (the recogniser)  " if args.gestures is None else ""
+    print(f"  {trained}{video.name} (what the teacher showed)")
     print(f"  {session_dir.name}/ (the session: episodes.csv, events.jsonl, checkpoints/, curve.png)"
           f"  session-keyboard/ (the comparison)")
     print("next:")

@@ -19,3 +19,22 @@ def test_demo_teaches_through_the_camera_channel_and_replays_it(tmp_path, gestur
     assert "reproduced the session exactly" in text and "through the keyboard channel" in text
     assert (out / "teacher.mkv").is_file() and (out / "session" / "curve.png").is_file()
     assert (out / "replay" / "episodes.csv").read_text() == (out / "session" / "episodes.csv").read_text()
+
+
+def test_demo_with_the_builtin_model_renders_and_trains_nothing_and_replays_it(tmp_path, capsys):
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--gestures", "builtin:cnn200", "--episodes", "1", "--max-steps",
+                 "30", "--compare-episodes", "0"]) == 0
+    text = capsys.readouterr().out
+    assert "no clips rendered, no training: teaching through" in text and "cnn200.npz" in text
+    assert "reproduced the session exactly" in text
+    assert not (out / "clips").exists() and not (out / "model").exists()
+    assert (out / "replay" / "episodes.csv").read_text() == (out / "session" / "episodes.csv").read_text()
+
+
+def test_demo_with_a_file_that_is_not_a_model_stops_before_any_work(tmp_path, capsys):
+    junk = tmp_path / "junk.npz"
+    junk.write_text("not a model")
+    assert main(["demo", "--out", str(tmp_path / "demo"), "--gestures", str(junk)]) == 2
+    assert "junk.npz: not a handcoach gesture model" in capsys.readouterr().err
+    assert not (tmp_path / "demo").exists()
