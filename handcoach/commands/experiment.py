@@ -158,13 +158,13 @@ def run(args) -> int:
         columns = list(dict.fromkeys(args.columns))
         if "cartpole-camera" in columns and args.gestures is None:
             raise ValueError(
-                "The cartpole-camera column needs --gestures MODEL (render clips with "
-                "`handcoach render-clips`, train with `handcoach train-gestures`).")
+                "The cartpole-camera column needs --gestures MODEL (builtin:cnn200 comes with handcoach; "
+                "or render clips with `handcoach render-clips`, train with `handcoach train-gestures`).")
     else:
         columns = list(_COLUMNS if args.gestures is not None else _COLUMNS[:2])
         if args.gestures is None:
-            print("handcoach experiment: the cartpole-camera column needs --gestures MODEL; "
-                  "running dribble and cartpole-keyboard.")
+            print("handcoach experiment: the cartpole-camera column needs --gestures MODEL (e.g. "
+                  "builtin:cnn200); running dribble and cartpole-keyboard.")
     channels = {"camera": _camera_spec(args.gestures, design)} if "cartpole-camera" in columns else {}
     try:
         result = run_table1(args.out, design, columns=columns, learners=args.learners,

@@ -145,7 +145,8 @@ def run(args) -> int:
 
         model = config.source_params.get("gestures")
         if model is None:
-            raise ValueError("--channel camera needs --gestures MODEL (train one with `handcoach train-gestures`).")
+            raise ValueError("--channel camera needs --gestures MODEL (builtin:cnn200 comes with handcoach; "
+                             "or train one with `handcoach train-gestures`).")
         studio = camera_studio(config, model)
         if args.resume is None:
             from handcoach.commands._camera import gesture_defaults

@@ -96,7 +96,8 @@ def _learner_params(items) -> dict:
 def _check_args(args) -> str:
     mode = "video" if args.video is not None else "camera" if args.camera is not None else "keyboard"
     if mode in ("video", "camera") and args.gestures is None:
-        raise ValueError(f"--{mode} needs --gestures MODEL (train one with `handcoach train-gestures`).")
+        raise ValueError(f"--{mode} needs --gestures MODEL (builtin:cnn200 comes with handcoach; or train one "
+                         f"with `handcoach train-gestures`).")
     if mode == "keyboard" and args.gestures is not None:
         raise ValueError("--gestures applies to --video and --camera, not to --keyboard.")
     if args.save_video is not None and mode != "camera":
