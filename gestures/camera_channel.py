@@ -98,11 +98,13 @@ class GestureTiming:
 
 def channel_delay_s(model, fps: float, timing: GestureTiming | None = None) -> float:
     """How much later than a person's intention a gesture's feedback reaches the bus (s): the
-    hand's change to the gesture plus the frames ``model``'s hold decoder waits for at ``fps``."""
+    hand's change to the gesture plus the frames ``model``'s hold decoder waits for at ``fps``
+    (`retimed` to that rate)."""
     from handcoach.gestures.decoder import HoldDecoder
+    from handcoach.gestures.pipeline import retimed
 
     timing = timing if timing is not None else GestureTiming()
-    return timing.change_s + HoldDecoder(**model.config.decoder).k / float(fps)
+    return timing.change_s + HoldDecoder(**retimed(model.config, float(fps)).decoder).k / float(fps)
 
 
 def gesture_credit_window(model, fps: float, timing: GestureTiming | None = None,

@@ -161,6 +161,14 @@ class HoldDecoder:
         """``(gesture, start_t)`` of the hold in progress, or None."""
         return self._hold
 
+    def retime(self, k: int, release: int) -> None:
+        """Hold after ``k`` frames and release after ``release`` from now on (a stream at another
+        frame rate, `handcoach.gestures.pipeline.retimed`); the run and hold in progress are kept."""
+        _check_number(k, "k", "HoldDecoder", 1, integer=True)
+        _check_number(release, "release", "HoldDecoder", 1, integer=True)
+        self.k, self.release = k, release
+        self._named = deque(self._named, maxlen=k)
+
     def update(self, t: float, label: str, score: float = 0.0):
         """Feed one frame's label (with ``steady``: the best-named gesture, whatever its score)
         and score; returns a `GestureEvent` when a hold starts, else None."""
@@ -296,6 +304,13 @@ class TrackHolds:
         self._decoders: dict = {}
         self._frame = -1
         self._announced = None  # track id of the last event
+
+    def retime(self, k: int, release: int) -> None:
+        """`HoldDecoder.retime` for every track's decoder and the tracks to come."""
+        HoldDecoder(k=k, release=release)  # validates
+        self.k, self.release = k, release
+        for dec in self._decoders.values():
+            dec.retime(k, release)
 
     @property
     def current_hold(self):

@@ -64,7 +64,7 @@ from pathlib import Path
 import numpy as np
 
 from handcoach.gestures.decoder import ScoreSmoother
-from handcoach.gestures.pipeline import GestureRecognizer, make_decoder
+from handcoach.gestures.pipeline import GestureRecognizer, make_decoder, retimed
 from handcoach.gestures.roi import box_intersection, box_iou
 
 __all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "CNN_OPERATING_THRESHOLDS", "match_segments", "evaluate",
@@ -191,8 +191,9 @@ def _clip_run(recognizer, clip):
     none = recognizer.model.classifier.none_label
     threshold = float(recognizer.model.classifier.threshold)
     steady = bool(recognizer.model.config.decoder.get("steady", False))
-    boxed = make_decoder(recognizer.model.config, recognizer.model.classifier.threshold) if boxes else None
-    smoother = ScoreSmoother(recognizer.smoother.alpha)
+    at_rate = retimed(recognizer.model.config, clip.fps)  # the decoder the recogniser runs on this clip
+    boxed = make_decoder(at_rate, recognizer.model.classifier.threshold) if boxes else None
+    smoother = ScoreSmoother(at_rate.smooth)
     frames0, secs0 = recognizer.frames, recognizer.seconds
     try:
         for i, t, frame in clip.frames():
@@ -220,7 +221,7 @@ def _clip_run(recognizer, clip):
                     boxed_frames.append(i)
                 else:
                     smoother.update({})
-                ev = _decode(boxed, recognizer.model.config, t, [(0, named if steady else label, score)], none)
+                ev = _decode(boxed, at_rate, t, [(0, named if steady else label, score)], none)
                 if ev is not None:
                     boxed_events.append((i, ev))
     except ValueError as exc:
@@ -357,7 +358,7 @@ def operating_points(model, clips, runs, thresholds=None, k=None) -> list:
     for thr in sorted({float(t) for t in thresholds} | {own}):
         replayed = []
         for clip, run in zip(clips, runs):
-            decoder = make_decoder(config, thr)
+            decoder = make_decoder(retimed(config, clip.fps), thr)  # k is counted at the model's rate
             events = []
             for i, (t, tracks) in enumerate(zip(run["times"], run["tracks"])):
                 # a steady decoder thresholds the runs itself; the other takes decided labels

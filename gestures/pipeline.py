@@ -12,8 +12,10 @@ same size (`reset` starts a new stream).
 """
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import asdict, dataclass, field, fields
+from collections import deque
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import cv2
 import numpy as np
@@ -112,7 +114,21 @@ class RecognizerConfig:
     `ScoreSmoother`'s notes. Not the default: on the five held-out renders it moved the CNN's
     operating point along its curve more than it raised the curve."""
 
+    fps: float | None = None
+    """The frame rate (frames/s) the decoder's frame counts (``k``, ``release``) and ``smooth``
+    are set for: `train_model` writes its clips' rate. On a stream at another rate (more than
+    `RETIME_TOLERANCE` off), `GestureRecognizer` scales them to the same durations
+    (`retimed`), from the rate it measures in the frames' timestamps. Measured (issue 5,
+    docs/gestures.md: the built-in CNN, k = 8 at 30 fps, on one set rendered at 15, 30 and 60
+    fps): the median latency 0.27 s at 15 fps and 0.28 at 60, against 0.27 at 30; counting
+    frames as they come, 0.53 and 0.13 s. None: frame counts as they are, at any rate (models
+    written before this setting)."""
+
     def __post_init__(self):
+        if self.fps is not None and (isinstance(self.fps, bool) or not isinstance(self.fps, (int, float))
+                                     or not math.isfinite(self.fps) or self.fps <= 0):
+            raise ValueError(f"The 'fps' field of RecognizerConfig must be a number > 0 or None. "
+                             f"Got {self.fps!r} instead.")
         if isinstance(self.working_width, bool) or not isinstance(self.working_width, int) or self.working_width < 16:
             raise ValueError(
                 f"The 'working_width' field of RecognizerConfig must be an int >= 16. Got {self.working_width!r} instead."
@@ -195,6 +211,33 @@ def read_scores(classifier, descriptor, windows, mirror: bool) -> np.ndarray:
 STEADY_DECODER = {"k": 6, "release": 3, "steady": True}
 """`RecognizerConfig.decoder` of `train-gestures --steady`: a hold starts when a track's last 6
 frames all name one gesture with a mean score at the "none" threshold."""
+
+
+RETIME_TOLERANCE = 0.1
+"""A stream within this fraction of `RecognizerConfig.fps` runs the decoder as it is set (a
+live camera's jitter changes nothing)."""
+
+
+def retimed(config: RecognizerConfig, fps: float | None) -> RecognizerConfig:
+    """``config`` for a stream at ``fps``: the decoder's ``k`` and ``release`` scaled to the same
+    durations as at ``config.fps`` (rounded, at least 1 frame) and ``smooth`` to the same time
+    constant (``smooth ** (config.fps / fps)``); ``config`` itself when either rate is None or
+    they are within `RETIME_TOLERANCE` of each other.
+
+    >>> c = RecognizerConfig(decoder={"k": 8, "release": 3}, smooth=0.8, fps=30.0)
+    >>> r = retimed(c, 15.0)
+    >>> r.decoder, round(r.smooth, 2)
+    ({'k': 4, 'release': 2}, 0.64)
+    >>> retimed(c, 29.0) is c
+    True
+    """
+    base = config.fps
+    if base is None or fps is None or abs(fps / base - 1.0) <= RETIME_TOLERANCE:
+        return config
+    ratio = fps / base
+    held = HoldDecoder(**config.decoder)  # its defaults where the config names none
+    decoder = {**config.decoder, "k": max(1, round(held.k * ratio)), "release": max(1, round(held.release * ratio))}
+    return replace(config, decoder=decoder, smooth=config.smooth ** (1.0 / ratio) if config.smooth else 0.0)
 
 
 def make_decoder(config: RecognizerConfig, threshold: float):
@@ -555,6 +598,11 @@ class GestureRecognizer:
         self._cache = {}
         self.frames = 0
         self.seconds = 0.0
+        self._dts = deque(maxlen=15)  # the last intervals between frames' timestamps (s)
+        self._t_last = None
+        self.rate = None
+        """The stream's frame rate as measured (frames/s; the median of the last 15 intervals),
+        or None before the second frame. The decoder runs at `retimed` settings for it."""
 
     def reset(self) -> None:
         """Start a new stream (new size, new clip)."""
@@ -563,6 +611,27 @@ class GestureRecognizer:
         self.smoother.reset()
         self.last = None
         self._cache = {}
+        self._dts.clear()
+        self._t_last = None
+        self._retime(None)
+
+    def _observe_time(self, t: float) -> None:
+        """Measure the stream's rate from ``t`` and retime the decoder and smoother to it."""
+        if self._t_last is not None and t > self._t_last:
+            self._dts.append(t - self._t_last)
+        self._t_last = t
+        if self._dts and self.model.config.fps is not None:
+            rate = 1.0 / float(np.median(self._dts))
+            if rate != self.rate:
+                self._retime(rate)
+
+    def _retime(self, rate) -> None:
+        self.rate = rate
+        c = retimed(self.model.config, rate)
+        held = HoldDecoder(**c.decoder)
+        if (held.k, held.release) != (self.decoder.k, self.decoder.release):
+            self.decoder.retime(held.k, held.release)
+        self.smoother.alpha = float(c.smooth)
 
     @property
     def current_hold(self):
@@ -603,6 +672,7 @@ class GestureRecognizer:
     def process(self, frame: np.ndarray, t: float) -> list[GestureEvent]:
         """Process one frame at time ``t`` (seconds); returns the holds that started on it."""
         start = time.perf_counter()
+        self._observe_time(t)
         obs = self.finder(frame, t)
         if self._localiser is not None:
             obs.tracks = self._localiser.refine(self.finder, obs.tracks)

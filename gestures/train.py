@@ -27,7 +27,7 @@ import json
 import os
 import sys
 import zlib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -628,7 +628,10 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
         info["box_scorer"] = box_info
     if localiser is not None:
         info["localiser"] = localiser.info
-    return GestureModel(config.recognizer, descriptor, classifier, info, box_scorer=box_scorer, localiser=localiser)
+    recognizer = config.recognizer
+    if recognizer.fps is None:  # the rate its decoder's frame counts were chosen at
+        recognizer = replace(recognizer, fps=float(np.median([c.fps for c in clips])))
+    return GestureModel(recognizer, descriptor, classifier, info, box_scorer=box_scorer, localiser=localiser)
 
 
 def boxed_frames(clips, finder, progress, desc):

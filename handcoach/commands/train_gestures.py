@@ -315,8 +315,9 @@ def _reused_localiser(path, recognizer):
     if source.localiser is None:
         raise ValueError(f"--localiser-from: {path} has no box localiser (train one with --localiser or --localiser-for).")
     ours, theirs = recognizer.to_dict(), source.config.to_dict()
-    # the stages that find and cut the hand (the decoder's settings do not change a window)
-    differ = sorted(k for k in (set(ours) | set(theirs)) - {"decoder", "per_track_holds", "mirror_reads"} if ours.get(k) != theirs.get(k))
+    # the stages that find and cut the hand (the decoder's settings and its rate do not change a window)
+    decoding = {"decoder", "per_track_holds", "mirror_reads", "smooth", "fps"}
+    differ = sorted(k for k in (set(ours) | set(theirs)) - decoding if ours.get(k) != theirs.get(k))
     if differ:
         raise ValueError(f"--localiser-from: {path}'s localiser was fitted with other recogniser settings "
                          f"({', '.join(differ)}: {', '.join(f'{theirs.get(k)!r}' for k in differ)} there, "

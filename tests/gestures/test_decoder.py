@@ -154,3 +154,22 @@ def test_score_smoother_weights_the_last_scores_and_forgets_a_track_that_goes():
     for bad in (1.0, -0.1, float("nan"), True, "0.5"):
         with pytest.raises(ValueError, match="'alpha' parameter of ScoreSmoother must be a number in \\[0, 1\\)"):
             ScoreSmoother(alpha=bad)
+
+
+def test_a_retimed_decoder_keeps_its_run_and_holds_after_the_new_k():
+    dec = HoldDecoder(k=4, release=3)
+    assert [dec.update(i / 10, "reward", 1.0) for i in range(2)] == [None, None]
+    dec.retime(3, 2)  # two frames of the run seen already: the third starts the hold
+    ev = dec.update(0.2, "reward", 1.0)
+    assert ev is not None and ev.frame == 2 and dec.current_hold == ("reward", 0.2)
+    with pytest.raises(ValueError, match="'k' parameter of HoldDecoder"):
+        dec.retime(0, 2)
+
+
+def test_track_holds_retime_every_track_and_the_tracks_to_come():
+    holds = TrackHolds(k=4, release=3)
+    holds.update(0.0, [(0, "reward", 1.0)])
+    holds.retime(2, 1)
+    assert holds.update(0.1, [(0, "reward", 1.0), (1, "none", 0.0)]) is not None  # track 0's run of 2
+    assert holds.update(0.2, [(0, "reward", 1.0), (1, "positive", 1.0)]) is None
+    assert holds.update(0.3, [(0, "reward", 1.0), (1, "positive", 1.0)]).gesture == "positive"  # a new track's k is 2

@@ -291,3 +291,49 @@ def test_a_smoothing_recogniser_reads_each_track_at_its_smoothed_scores(synth_cl
         if best is not None:
             assert label == (best[1] if best[2] >= threshold else none)
     assert checked > 50 and differ > 10  # the smoothing changed scores, on many frames
+
+
+def _first_event(model, frames, step):
+    """(seconds from the hold's first frame to the first event, the recogniser) when every
+    ``step``-th frame of a 30 fps stream is shown, at its own time."""
+    rec = GestureRecognizer(model)
+    for i in range(0, len(frames), step):
+        if rec.process(frames[i], i / 30.0):
+            return rec.last.t, rec
+    return None, rec
+
+
+def test_a_stream_at_half_the_models_frame_rate_holds_after_the_same_time(synth_model):
+    from dataclasses import replace
+
+    assert synth_model.config.fps == 30.0  # train_model writes its clips' rate
+    frames, _, _ = synth.stream("positive", seed=3, n_hold=40)
+    t30, rec30 = _first_event(synth_model, frames, 1)
+    t15, rec15 = _first_event(synth_model, frames, 2)
+    assert t30 is not None and t15 is not None and rec30.decoder.k == 4
+    assert rec15.rate == pytest.approx(15.0) and rec15.decoder.k == 2  # 4 frames at 30 fps = 2 at 15
+    # A model without a rate counts frames as they come. On the same frames at the same times
+    # (the same windows and labels) its hold starts two frames of 15 fps later: the 4 frames
+    # that take 0.13 s at 30 fps take 0.27 s there, where the retimed decoder's 2 take 0.13 s.
+    fixed = replace(synth_model, config=replace(synth_model.config, fps=None))
+    t15_fixed, rec = _first_event(fixed, frames, 2)
+    assert rec.decoder.k == 4 and rec.rate is None
+    assert t15_fixed - t15 == pytest.approx(2 / 15)
+
+
+def test_a_recogniser_keeps_its_settings_at_its_own_rate_and_forgets_the_rate_on_reset(synth_model):
+    frames, _, _ = synth.stream("reward", seed=4)
+    rec = GestureRecognizer(synth_model)
+    for i, f in enumerate(frames[:6]):
+        rec.process(f, i / 28.0)  # within RETIME_TOLERANCE of 30: nothing changes
+    assert rec.rate == pytest.approx(28.0) and rec.decoder.k == 4
+    for i, f in enumerate(frames[6:18]):  # the camera speeds up
+        rec.process(f, 5 / 28.0 + (i + 1) / 60.0)
+    assert rec.rate == pytest.approx(60.0) and rec.decoder.k == 8  # the median of the last 15 intervals
+    rec.reset()
+    assert rec.rate is None and rec.decoder.k == 4
+
+
+def test_a_bad_frame_rate_in_a_configuration_is_named():
+    with pytest.raises(ValueError, match="'fps' field of RecognizerConfig must be a number > 0 or None"):
+        RecognizerConfig(fps=0)
