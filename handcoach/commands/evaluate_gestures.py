@@ -60,7 +60,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "points show what it would trade)")
     parser.add_argument("--k", type=int, metavar="K",
                         help="run with holds that start after K frames above the threshold instead "
-                             "of the model's k")
+                             "of the model's k (frames at the model's rate: a clip at another rate "
+                             "holds after the same time)")
     parser.add_argument("--release", type=int, metavar="R",
                         help="run with holds that end after R frames without their gesture instead "
                              "of the model's release")
