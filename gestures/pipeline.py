@@ -602,7 +602,7 @@ class GestureRecognizer:
         self._t_last = None
         self.rate = None
         """The stream's frame rate as measured (frames/s; the median of the last 15 intervals),
-        or None before the second frame. The decoder runs at `retimed` settings for it."""
+        or None before the fourth frame. The decoder runs at `retimed` settings for it."""
 
     def reset(self) -> None:
         """Start a new stream (new size, new clip)."""
@@ -620,7 +620,7 @@ class GestureRecognizer:
         if self._t_last is not None and t > self._t_last:
             self._dts.append(t - self._t_last)
         self._t_last = t
-        if self._dts and self.model.config.fps is not None:
+        if len(self._dts) >= 3 and self.model.config.fps is not None:  # one slow start is not a rate
             rate = 1.0 / float(np.median(self._dts))
             if rate != self.rate:
                 self._retime(rate)
