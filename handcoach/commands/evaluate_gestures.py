@@ -45,6 +45,25 @@ example:
 """
 
 
+def retiming_lines(config, rates) -> list[str]:
+    """What the recogniser changes for clips at other frame rates than the model's (`retimed`):
+    one line per such rate."""
+    from handcoach.gestures.decoder import HoldDecoder
+    from handcoach.gestures.pipeline import retimed
+
+    own = HoldDecoder(**config.decoder)
+    lines = []
+    for fps in sorted({round(float(r), 3) for r in rates}):
+        c = retimed(config, fps)
+        if c is config:
+            continue
+        held = HoldDecoder(**c.decoder)
+        smooth = f", smoothing {c.smooth:.2f} ({config.smooth:g})" if config.smooth else ""
+        lines.append(f"clips at {fps:g} frames/s: the hold decoder runs with k = {held.k} (the model's {own.k} at "
+                     f"{config.fps:g} frames/s), release {held.release} ({own.release}){smooth}: the same durations")
+    return lines
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", type=model_arg, metavar="MODEL",
                         help="model file from train-gestures, or builtin:cnn200 (the CNN that comes "
@@ -152,6 +171,8 @@ def run(args) -> int:
             print("running with every window read as it is and mirrored, the two scores averaged")
         model.config = replace(model.config, mirror_reads=True)
     clips = [c for folder in folders for c in list_clips(folder)]
+    for line in retiming_lines(model.config, [c.fps for c in clips]):
+        print(line)
     evaluate(model, clips, args.report, progress=not args.quiet, by=args.by)
     print(f"wrote {args.report}/report.md")
     if args.save_model is not None:

@@ -544,3 +544,20 @@ def test_cnn_channels_reach_the_network(synth_clips, tmp_path):
     clf = load_model(out).classifier
     assert clf.channels == (4, 8, 8)
     assert clf.weights_["conv1.w"].shape == (4, 2 * 5 * 5) and clf.weights_["conv3.w"].shape == (8, 8 * 3 * 3)
+
+
+def test_evaluate_gestures_says_how_it_retimes_the_decoder_for_clips_at_another_rate(tmp_path, synth_model, capsys):
+    import synth
+
+    from handcoach.gestures import save_model
+
+    folder = tmp_path / "clips15"
+    synth.write_clip(folder / "c.mkv", ["positive"], seed=2, n_hold=10, fps=15.0)
+    model = save_model(synth_model, tmp_path / "m")  # trained on 30 fps clips, k = 4, release 3
+    assert main(["evaluate-gestures", str(model), str(folder), "--report", str(tmp_path / "r"), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "clips at 15 frames/s: the hold decoder runs with k = 2 (the model's 4 at 30 frames/s), release 2 (3)" in out
+    synth.write_clip(tmp_path / "clips30" / "c.mkv", ["positive"], seed=2, n_hold=10, fps=30.0)
+    assert main(["evaluate-gestures", str(model), str(tmp_path / "clips30"), "--report", str(tmp_path / "r30"),
+                 "--quiet"]) == 0
+    assert "hold decoder runs with" not in capsys.readouterr().out  # at the model's own rate: nothing changes
