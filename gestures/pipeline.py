@@ -218,6 +218,15 @@ RETIME_TOLERANCE = 0.1
 live camera's jitter changes nothing)."""
 
 
+def rate_ratio(config: RecognizerConfig, fps: float | None) -> float:
+    """``fps`` over the rate ``config`` is set for (`RecognizerConfig.fps`); 1 when either rate
+    is None or they are within `RETIME_TOLERANCE` of each other."""
+    base = config.fps
+    if base is None or fps is None or abs(fps / base - 1.0) <= RETIME_TOLERANCE:
+        return 1.0
+    return fps / base
+
+
 def retimed(config: RecognizerConfig, fps: float | None) -> RecognizerConfig:
     """``config`` for a stream at ``fps``: the decoder's ``k`` and ``release`` scaled to the same
     durations as at ``config.fps`` (rounded, at least 1 frame) and ``smooth`` to the same time
@@ -231,10 +240,9 @@ def retimed(config: RecognizerConfig, fps: float | None) -> RecognizerConfig:
     >>> retimed(c, 29.0) is c
     True
     """
-    base = config.fps
-    if base is None or fps is None or abs(fps / base - 1.0) <= RETIME_TOLERANCE:
+    ratio = rate_ratio(config, fps)
+    if ratio == 1.0:
         return config
-    ratio = fps / base
     held = HoldDecoder(**config.decoder)  # its defaults where the config names none
     decoder = {**config.decoder, "k": max(1, round(held.k * ratio)), "release": max(1, round(held.release * ratio))}
     return replace(config, decoder=decoder, smooth=config.smooth ** (1.0 / ratio) if config.smooth else 0.0)
@@ -307,8 +315,31 @@ class HandFinder:
         self.motion = MotionROI(**c.motion)
         self.edges = ColourEdgeROI(**c.edges)
         self.skin = SkinBox(**c.skin) if c.skin is not None else None
-        HandTracker(**c.tracker)  # validates the parameters once, here
+        self._tracker_kw = dict(c.tracker)
+        self._max_missed = HandTracker(**c.tracker).max_missed  # validates the parameters once, here
+        learnt = self.skin.model if self.skin is not None else None
+        self._rates = (self.motion.alpha, self.motion.alpha_foreground, self.edges.alpha,
+                       learnt.decay if learnt is not None else None)
         self.reset()
+
+    def retime(self, ratio: float) -> None:
+        """Run the stages at the same time constants on a stream at ``ratio`` times the frame
+        rate they are set for (`RecognizerConfig.fps`): the background's and the colour edges'
+        learning rates and the learnt skin colour's decay become ``1 - (1 - a) ** (1 / ratio)``
+        a frame, and a track coasts ``ratio`` times the frames without a measurement
+        (``max_missed``, rounded). 1: as configured."""
+        def per_frame(a):
+            return a if ratio == 1 else 1.0 - (1.0 - a) ** (1.0 / ratio)
+
+        motion, foreground, edges, decay = self._rates
+        self.motion.alpha, self.motion.alpha_foreground = per_frame(motion), per_frame(foreground)
+        self.edges.alpha = per_frame(edges)
+        if decay is not None:
+            self.skin.model.decay = per_frame(decay)
+        missed = max(0, round(self._max_missed * ratio))
+        self._tracker_kw["max_missed"] = missed
+        for tr in self.tracks:
+            tr.max_missed = missed
 
     def reset(self) -> None:
         """Start a new stream (any frame size)."""
@@ -330,7 +361,7 @@ class HandFinder:
         for tr in self.tracks:
             if tr.active:
                 return tr
-        return HandTracker(**self.config.tracker)
+        return HandTracker(**self._tracker_kw)
 
     def _setup(self, frame):
         h, w = frame.shape[:2]
@@ -415,7 +446,7 @@ class HandFinder:
         for j in free:
             if len(self.tracks) >= self.config.max_tracks:
                 break
-            tr = HandTracker(**self.config.tracker)
+            tr = HandTracker(**self._tracker_kw)
             tr.track_id = self._next_id
             self._next_id += 1
             tr.update(boxes[j], t)
@@ -598,6 +629,7 @@ class GestureRecognizer:
         self._cache = {}
         self.frames = 0
         self.seconds = 0.0
+        self._ratio = 1.0  # the stream's rate over the model's, as the finder runs
         self._dts = deque(maxlen=15)  # the last intervals between frames' timestamps (s)
         self._t_last = None
         self.rate = None
@@ -632,6 +664,10 @@ class GestureRecognizer:
         if (held.k, held.release) != (self.decoder.k, self.decoder.release):
             self.decoder.retime(held.k, held.release)
         self.smoother.alpha = float(c.smooth)
+        ratio = rate_ratio(self.model.config, rate)
+        if ratio != self._ratio:
+            self.finder.retime(ratio)
+            self._ratio = ratio
 
     @property
     def current_hold(self):

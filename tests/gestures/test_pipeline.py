@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from handcoach.datasets import list_clips
-from handcoach.gestures import GestureRecognizer, HandFinder, RecognizerConfig, box_iou, iter_capture
+from handcoach.gestures import ColourEdgeROI, GestureRecognizer, HandFinder, RecognizerConfig, box_iou, iter_capture
 
 import synth
 
@@ -337,3 +337,26 @@ def test_a_recogniser_keeps_its_settings_at_its_own_rate_and_forgets_the_rate_on
 def test_a_bad_frame_rate_in_a_configuration_is_named():
     with pytest.raises(ValueError, match="'fps' field of RecognizerConfig must be a number > 0 or None"):
         RecognizerConfig(fps=0)
+
+
+def test_a_finder_retimed_keeps_its_stages_time_constants_and_comes_back(synth_model):
+    finder = HandFinder(synth_model.config)
+    alpha, missed = finder.motion.alpha, finder._max_missed
+    finder.retime(2.0)  # twice the frames a second: half the learning per frame, twice the frames to coast
+    assert (1 - finder.motion.alpha) ** 2 == pytest.approx(1 - alpha)
+    assert (1 - finder.edges.alpha) ** 2 == pytest.approx(1 - ColourEdgeROI().alpha)
+    assert finder._tracker_kw["max_missed"] == 2 * missed
+    finder.retime(1.0)
+    assert finder.motion.alpha == alpha and finder._tracker_kw["max_missed"] == missed
+
+
+def test_a_recogniser_at_twice_the_models_rate_retimes_its_finder_and_a_reset_undoes_it(synth_model):
+    frames, _, _ = synth.stream("neutral", seed=5)
+    rec = GestureRecognizer(synth_model)
+    alpha = rec.finder.motion.alpha
+    for i, f in enumerate(frames[:20]):  # the hand comes in from frame 8
+        rec.process(f, i / 60.0)
+    assert rec.finder.motion.alpha < alpha and rec.finder.tracks
+    assert all(tr.max_missed == 2 * rec.finder._max_missed for tr in rec.finder.tracks)
+    rec.reset()
+    assert rec.finder.motion.alpha == alpha
