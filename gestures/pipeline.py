@@ -118,11 +118,13 @@ class RecognizerConfig:
     """The frame rate (frames/s) the decoder's frame counts (``k``, ``release``) and ``smooth``
     are set for: `train_model` writes its clips' rate. On a stream at another rate (more than
     `RETIME_TOLERANCE` off), `GestureRecognizer` scales them to the same durations
-    (`retimed`), from the rate it measures in the frames' timestamps. Measured (issue 5,
-    docs/gestures.md: the built-in CNN, k = 8 at 30 fps, on one set rendered at 15, 30 and 60
-    fps): the median latency 0.27 s at 15 fps and 0.28 at 60, against 0.27 at 30; counting
-    frames as they come, 0.53 and 0.13 s. None: frame counts as they are, at any rate (models
-    written before this setting)."""
+    (`retimed`) and the finder's per-frame rates to the same time constants (`HandFinder.retime`),
+    from the rate it measures in the frames' timestamps. Measured (issue 5, docs/gestures.md: the
+    built-in CNN, k = 8 at 30 fps, on two sets rendered at 15, 30 and 60 fps): the median latency
+    0.27-0.28 s at every rate, where counting frames as they come gave 0.53-0.60 s at 15 fps and
+    0.13 s at 60; seed 123's set 84.0 % detected at all three rates (counting frames: 79.8 % at
+    15, 86.2 % at 60 with three times the false alarms). None: frame counts as they are, at any
+    rate (models written before this setting)."""
 
     def __post_init__(self):
         if self.fps is not None and (isinstance(self.fps, bool) or not isinstance(self.fps, (int, float))
