@@ -219,6 +219,13 @@ RETIME_TOLERANCE = 0.1
 """A stream within this fraction of `RecognizerConfig.fps` runs the decoder as it is set (a
 live camera's jitter changes nothing)."""
 
+MIN_HOLD_FRAMES = 4
+"""`retimed` never lets a hold start on fewer frames than this (or than the model's own k, if
+fewer): each frame's reading is as noisy at any rate, and a hold needs a few of them. Measured
+(issue 5, docs/gestures.md, "Other frame rates": the default SVMs, k = 4 at 30 fps, on two sets
+rendered at 15 fps): k = 2 there detected 78.4 % with 17.5 false alarms per minute, against
+65.1 % with 3.6 at k = 4 (at 30 fps 66.5 % with 9.1)."""
+
 
 def rate_ratio(config: RecognizerConfig, fps: float | None) -> float:
     """``fps`` over the rate ``config`` is set for (`RecognizerConfig.fps`); 1 when either rate
@@ -231,9 +238,10 @@ def rate_ratio(config: RecognizerConfig, fps: float | None) -> float:
 
 def retimed(config: RecognizerConfig, fps: float | None) -> RecognizerConfig:
     """``config`` for a stream at ``fps``: the decoder's ``k`` and ``release`` scaled to the same
-    durations as at ``config.fps`` (rounded, at least 1 frame) and ``smooth`` to the same time
-    constant (``smooth ** (config.fps / fps)``); ``config`` itself when either rate is None or
-    they are within `RETIME_TOLERANCE` of each other.
+    durations as at ``config.fps`` (rounded; ``k`` at least `MIN_HOLD_FRAMES` or the model's own,
+    ``release`` at least 1) and ``smooth`` to the same time constant (``smooth ** (config.fps /
+    fps)``); ``config`` itself when either rate is None or they are within `RETIME_TOLERANCE` of
+    each other.
 
     >>> c = RecognizerConfig(decoder={"k": 8, "release": 3}, smooth=0.8, fps=30.0)
     >>> r = retimed(c, 15.0)
@@ -241,12 +249,15 @@ def retimed(config: RecognizerConfig, fps: float | None) -> RecognizerConfig:
     ({'k': 4, 'release': 2}, 0.64)
     >>> retimed(c, 29.0) is c
     True
+    >>> retimed(RecognizerConfig(decoder={"k": 4, "release": 3}, fps=30.0), 15.0).decoder  # k: 4 at least
+    {'k': 4, 'release': 2}
     """
     ratio = rate_ratio(config, fps)
     if ratio == 1.0:
         return config
     held = HoldDecoder(**config.decoder)  # its defaults where the config names none
-    decoder = {**config.decoder, "k": max(1, round(held.k * ratio)), "release": max(1, round(held.release * ratio))}
+    k = max(round(held.k * ratio), min(held.k, MIN_HOLD_FRAMES))
+    decoder = {**config.decoder, "k": k, "release": max(1, round(held.release * ratio))}
     return replace(config, decoder=decoder, smooth=config.smooth ** (1.0 / ratio) if config.smooth else 0.0)
 
 

@@ -59,8 +59,10 @@ def retiming_lines(config, rates) -> list[str]:
             continue
         held = HoldDecoder(**c.decoder)
         smooth = f", smoothing {c.smooth:.2f} ({config.smooth:g})" if config.smooth else ""
+        floor = held.k != round(own.k * fps / config.fps)
+        why = f" (a hold needs {held.k} frames at least)" if floor else ": the same durations"
         lines.append(f"clips at {fps:g} frames/s: the hold decoder runs with k = {held.k} (the model's {own.k} at "
-                     f"{config.fps:g} frames/s), release {held.release} ({own.release}){smooth}: the same durations")
+                     f"{config.fps:g} frames/s), release {held.release} ({own.release}){smooth}{why}")
     return lines
 
 

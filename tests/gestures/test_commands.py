@@ -553,10 +553,18 @@ def test_evaluate_gestures_says_how_it_retimes_the_decoder_for_clips_at_another_
 
     folder = tmp_path / "clips15"
     synth.write_clip(folder / "c.mkv", ["positive"], seed=2, n_hold=10, fps=15.0)
-    model = save_model(synth_model, tmp_path / "m")  # trained on 30 fps clips, k = 4, release 3
+    from dataclasses import replace
+
+    k8 = replace(synth_model, config=replace(synth_model.config, decoder={"k": 8, "release": 3}))
+    model = save_model(k8, tmp_path / "m")  # trained on 30 fps clips
     assert main(["evaluate-gestures", str(model), str(folder), "--report", str(tmp_path / "r"), "--quiet"]) == 0
     out = capsys.readouterr().out
-    assert "clips at 15 frames/s: the hold decoder runs with k = 2 (the model's 4 at 30 frames/s), release 2 (3)" in out
+    assert ("clips at 15 frames/s: the hold decoder runs with k = 4 (the model's 8 at 30 frames/s), release 2 (3): "
+            "the same durations") in out
+    k4 = save_model(synth_model, tmp_path / "m4")  # k = 4: at 15 fps a hold still needs 4 frames
+    assert main(["evaluate-gestures", str(k4), str(folder), "--report", str(tmp_path / "r4"), "--quiet"]) == 0
+    assert "runs with k = 4 (the model's 4 at 30 frames/s), release 2 (3) (a hold needs 4 frames at least)" \
+        in capsys.readouterr().out
     synth.write_clip(tmp_path / "clips30" / "c.mkv", ["positive"], seed=2, n_hold=10, fps=30.0)
     assert main(["evaluate-gestures", str(model), str(tmp_path / "clips30"), "--report", str(tmp_path / "r30"),
                  "--quiet"]) == 0

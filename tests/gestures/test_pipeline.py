@@ -307,18 +307,22 @@ def test_a_stream_at_half_the_models_frame_rate_holds_after_the_same_time(synth_
     from dataclasses import replace
 
     assert synth_model.config.fps == 30.0  # train_model writes its clips' rate
+    model = replace(synth_model, config=replace(synth_model.config, decoder={"k": 8, "release": 3}))
     frames, _, _ = synth.stream("positive", seed=3, n_hold=40)
-    t30, rec30 = _first_event(synth_model, frames, 1)
-    t15, rec15 = _first_event(synth_model, frames, 2)
-    assert t30 is not None and t15 is not None and rec30.decoder.k == 4
-    assert rec15.rate == pytest.approx(15.0) and rec15.decoder.k == 2  # 4 frames at 30 fps = 2 at 15
+    t30, rec30 = _first_event(model, frames, 1)
+    t15, rec15 = _first_event(model, frames, 2)
+    assert t30 is not None and t15 is not None and rec30.decoder.k == 8
+    assert rec15.rate == pytest.approx(15.0) and rec15.decoder.k == 4  # 8 frames at 30 fps = 4 at 15
     # A model without a rate counts frames as they come. On the same frames at the same times
-    # (the same windows and labels) its hold starts two frames of 15 fps later: the 4 frames
-    # that take 0.13 s at 30 fps take 0.27 s there, where the retimed decoder's 2 take 0.13 s.
-    fixed = replace(synth_model, config=replace(synth_model.config, fps=None))
+    # (the same windows and labels) its hold starts four frames of 15 fps later: the 8 frames
+    # that take 0.27 s at 30 fps take 0.53 s there, where the retimed decoder's 4 take 0.27 s.
+    fixed = replace(model, config=replace(model.config, fps=None))
     t15_fixed, rec = _first_event(fixed, frames, 2)
-    assert rec.decoder.k == 4 and rec.rate is None
-    assert t15_fixed - t15 == pytest.approx(2 / 15)
+    assert rec.decoder.k == 8 and rec.rate is None
+    assert t15_fixed - t15 == pytest.approx(4 / 15)
+    # and a hold never starts on fewer than MIN_HOLD_FRAMES: the model's k = 4 stays 4 at 15 fps
+    _, rec = _first_event(synth_model, frames, 2)
+    assert rec.rate == pytest.approx(15.0) and rec.decoder.k == 4
 
 
 def test_a_recogniser_keeps_its_settings_at_its_own_rate_and_forgets_the_rate_on_reset(synth_model):
