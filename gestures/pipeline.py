@@ -658,6 +658,7 @@ class GestureRecognizer:
         self._cache = {}
         self._dts.clear()
         self._t_last = None
+        self.rate = None
         self._retime(None)
 
     def _observe_time(self, t: float) -> None:
@@ -666,21 +667,19 @@ class GestureRecognizer:
             self._dts.append(t - self._t_last)
         self._t_last = t
         if len(self._dts) >= 3 and self.model.config.fps is not None:  # one slow start is not a rate
-            rate = 1.0 / float(np.median(self._dts))
-            if rate != self.rate:
-                self._retime(rate)
+            self.rate = 1.0 / float(np.median(self._dts))
+            if rate_ratio(self.model.config, self.rate) != self._ratio:  # within the tolerance: nothing to do
+                self._retime(self.rate)
 
     def _retime(self, rate) -> None:
-        self.rate = rate
+        """Run the decoder, the smoother and the finder for a stream at ``rate`` (None: as set)."""
         c = retimed(self.model.config, rate)
         held = HoldDecoder(**c.decoder)
         if (held.k, held.release) != (self.decoder.k, self.decoder.release):
             self.decoder.retime(held.k, held.release)
         self.smoother.alpha = float(c.smooth)
-        ratio = rate_ratio(self.model.config, rate)
-        if ratio != self._ratio:
-            self.finder.retime(ratio)
-            self._ratio = ratio
+        self._ratio = rate_ratio(self.model.config, rate)
+        self.finder.retime(self._ratio)
 
     @property
     def current_hold(self):

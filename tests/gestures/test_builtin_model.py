@@ -1,5 +1,7 @@
 """The gesture model that comes with handcoach (``builtin:cnn200``): found by name, read by numpy
 alone, and a recogniser of renders it was not trained on."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -24,7 +26,7 @@ def test_builtin_cnn200_is_a_file_of_the_package_and_loads_by_name(no_torch):
 
 def test_a_path_that_is_not_builtin_is_taken_as_it_is(tmp_path):
     assert model_file(tmp_path / "m.npz") == tmp_path / "m.npz"
-    assert model_file("builtin-models/cnn200") == model_file("builtin-models/cnn200")  # a folder name, not the prefix
+    assert model_file("builtin-models/cnn200") == Path("builtin-models/cnn200")  # a folder name, not the prefix
 
 
 def test_an_unknown_builtin_name_lists_the_models_handcoach_has():
@@ -32,7 +34,7 @@ def test_an_unknown_builtin_name_lists_the_models_handcoach_has():
         load_model("builtin:cnn999")
 
 
-def test_the_command_line_takes_a_builtin_model_and_names_an_unknown_one(synthetic_clips_dir, tmp_path, capsys):
+def test_the_command_line_names_an_unknown_builtin_model_before_any_work(synthetic_clips_dir, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["evaluate-gestures", "builtin:cnn999", str(synthetic_clips_dir), "--report", str(tmp_path / "r")])
     assert exc.value.code == 2
