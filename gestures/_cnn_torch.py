@@ -76,6 +76,43 @@ def _augment(torch, x, gen, mirror=False):
     return torch.cat([grey, x[:, 1:]], dim=1)
 
 
+INIT_SAMPLE = 4096
+"""Windows whose convolution outputs set the batch norms of a network that starts from trained
+weights (`load_weights`)."""
+
+
+def load_weights(net, weights: dict, rows, inputs: np.ndarray, torch) -> None:
+    """Start the `_network` ``net`` from ``weights`` in `cnn.forward`'s layout (a trained
+    network's, batch norms folded in): the convolutions and dense layers take them, and each
+    batch norm is set to the mean and variance of its convolution's outputs on ``inputs``
+    (n, 2, h, w), so that it passes them through unchanged: in evaluation exactly (the network
+    computes what ``weights`` do), in training nearly (a batch's own statistics are near those).
+    ``rows[i]``: the row of ``weights``' output layer that class i of ``net`` takes, or -1 for a
+    class those weights lack (its row keeps its random start)."""
+    with torch.no_grad():
+        for i, conv in enumerate(net.convs):
+            conv.weight.copy_(torch.from_numpy(np.asarray(weights[f"conv{i + 1}.w"], np.float32)
+                                               .reshape(conv.weight.shape)))
+            conv.bias.copy_(torch.from_numpy(np.asarray(weights[f"conv{i + 1}.b"], np.float32)))
+        net.dense.weight.copy_(torch.from_numpy(np.asarray(weights["dense.w"], np.float32).T))
+        net.dense.bias.copy_(torch.from_numpy(np.asarray(weights["dense.b"], np.float32)))
+        out_w, out_b = np.asarray(weights["out.w"], np.float32), np.asarray(weights["out.b"], np.float32)
+        for i, r in enumerate(rows):
+            if r >= 0:
+                net.out.weight[i] = torch.from_numpy(out_w[:, r])
+                net.out.bias[i] = float(out_b[r])
+        x = torch.from_numpy(np.ascontiguousarray(inputs, dtype=np.float32))
+        for conv, norm in zip(net.convs, net.norms):
+            z = conv(x)
+            mean = z.mean(dim=(0, 2, 3)).double()
+            var = z.double().var(dim=(0, 2, 3), unbiased=False)
+            norm.running_mean.copy_(mean.float())
+            norm.running_var.copy_(var.float())
+            norm.weight.copy_(torch.sqrt(var + norm.eps).float())
+            norm.bias.copy_(mean.float())
+            x = torch.nn.functional.max_pool2d(torch.relu(z), 2)  # the norm passes z through
+
+
 def _fingerprint(est, windows, y, n_classes) -> dict:
     """What a checkpoint must match to be resumed: the settings that shape the training and a
     digest of its data (the windows as float32, whatever their dtype: the same windows are the
@@ -84,12 +121,20 @@ def _fingerprint(est, windows, y, n_classes) -> dict:
     for i in range(0, len(windows), 65536):  # no float32 copy of them all
         h.update(np.ascontiguousarray(windows[i:i + 65536], dtype=np.float32).reshape(-1).view(np.uint8))
     h.update(np.ascontiguousarray(y, dtype=np.int64).tobytes())
+    init = None
+    if est.init is not None:  # the weights a fine-tuning starts from are part of the training
+        g = hashlib.blake2b(digest_size=16)
+        for name in sorted(est.init["weights"]):
+            g.update(name.encode() + np.ascontiguousarray(est.init["weights"][name], np.float32).tobytes())
+        g.update(json.dumps(list(est.init["classes"])).encode())
+        init = g.hexdigest()
     return {
         "settings": {"channels": [int(c) for c in est.channels], "hidden": int(est.hidden),
                      "epochs": int(est.epochs), "batch_size": int(est.batch_size),
                      "learning_rate": float(est.learning_rate), "weight_decay": float(est.weight_decay),
                      "augment": bool(est.augment), "mirror": bool(est.mirror), "random_state": int(est.random_state),
-                     "window_shape": [int(v) for v in est.window_shape_], "n_classes": int(n_classes)},
+                     "window_shape": [int(v) for v in est.window_shape_], "n_classes": int(n_classes),
+                     **({"init": init} if init is not None else {})},
         "data": {"shape": [len(windows), 2, *(int(v) for v in est.window_shape_)], "digest": h.hexdigest()},
     }
 
@@ -169,6 +214,10 @@ def train(est, windows: np.ndarray, y: np.ndarray, n_classes: int, torch, checkp
     net = _network(torch, tuple(est.channels), int(est.hidden), est.window_shape_, n_classes)
     windows = np.ascontiguousarray(windows)
     shape = tuple(est.window_shape_)
+    if est.init is not None:
+        rows = [est.init["classes"].index(str(c)) if str(c) in est.init["classes"] else -1 for c in est.classes_.tolist()]
+        sample = np.random.default_rng(int(est.random_state)).permutation(len(windows))[:INIT_SAMPLE]
+        load_weights(net, est.init["weights"], rows, window_inputs(windows[np.sort(sample)], shape), torch)
 
     def X(b):  # the network's input of the windows ``b`` (an index tensor)
         return torch.from_numpy(window_inputs(windows[b.numpy()], shape))

@@ -264,6 +264,12 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
         Seeds the initial weights, the batches and the augmentation.
     progress : bool, default=False
         A tqdm bar over the epochs.
+    init : dict or None, default=None
+        Fine-tuning: the trained network a fit starts from, as `as_init` gives it (``{"weights":
+        a fitted WindowCNN's weights_, "classes": its classes}``), its channels, hidden units and
+        window shape this one's. The fit begins where that network is (its batch norms set so it
+        computes what that one does) and learns on, at ``learning_rate``; a class it lacks
+        starts at random. None: random initial weights.
 
     Attributes
     ----------
@@ -277,7 +283,7 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
 
     def __init__(self, channels=(16, 32, 64), hidden=128, epochs=12, batch_size=128, learning_rate=3e-3,
                  weight_decay=1e-4, augment=True, mirror=True, threshold=0.0, none_label="none", window_shape=None,
-                 random_state=0, progress=False):
+                 random_state=0, progress=False, init=None):
         self.channels = channels
         self.hidden = hidden
         self.epochs = epochs
@@ -291,6 +297,7 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
         self.window_shape = window_shape
         self.random_state = random_state
         self.progress = progress
+        self.init = init
 
     def _check_params(self):
         ch = self.channels
@@ -310,6 +317,30 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"The '{name}' parameter of WindowCNN must be True or False. "
                                  f"Got {getattr(self, name)!r} instead.")
+        init = self.init
+        if init is not None and not (isinstance(init, dict) and isinstance(init.get("weights"), dict)
+                                     and isinstance(init.get("classes"), list)):
+            raise ValueError("The 'init' parameter of WindowCNN must be None or a dict with 'weights' (a fitted "
+                             "WindowCNN's weights_) and 'classes' (a list): WindowCNN.as_init() gives one. "
+                             f"Got {type(init).__name__} instead.")
+
+    def _check_init(self, shape):
+        """The `init` weights' shapes against this network's for windows of ``shape``."""
+        classes = self.init["classes"]
+        want = weight_shapes(tuple(self.channels), int(self.hidden), shape, len(classes))
+        got = {k: tuple(np.shape(v)) for k, v in self.init["weights"].items()}
+        if got != want:
+            bad = sorted(k for k in set(want) | set(got) if want.get(k) != got.get(k))
+            raise ValueError(f"WindowCNN's init does not fit this network (channels {tuple(self.channels)}, hidden "
+                             f"{self.hidden}, windows {shape}, {len(classes)} classes): "
+                             + ", ".join(f"{k} is {got.get(k, 'missing')}, expected {want.get(k, 'none')}"
+                                         for k in bad[:4]) + ". Fine-tune with the started network's settings.")
+
+    def as_init(self) -> dict:
+        """What `init` takes to start a new fit from this fitted network (copies of its arrays)."""
+        check_is_fitted(self, "weights_")
+        return {"weights": {k: np.array(v, np.float32) for k, v in self.weights_.items()},
+                "classes": [str(c) for c in self.classes_.tolist()]}
 
     def fit(self, X, y, checkpoint=None):
         """Learn the network from flattened windows ``X`` and labels ``y`` (needs PyTorch).
@@ -326,6 +357,8 @@ class WindowCNN(ThresholdedNone, ClassifierMixin, BaseEstimator):
         self.classes_ = np.unique(y)
         if len(self.classes_) < 2:
             raise ValueError(f"WindowCNN needs at least 2 classes in y. Got {self.classes_.tolist()}.")
+        if self.init is not None:
+            self._check_init(shape)
         try:
             import torch
         except ImportError:

@@ -451,7 +451,7 @@ def replay_events(clips, decisions, gestures, threshold, collected, config):
 
 
 def train_model(clips, config: TrainConfig | None = None, progress: bool = True, log=print, work=None,
-                workers: int = 1, localiser=None) -> GestureModel:
+                workers: int = 1, localiser=None, init=None) -> GestureModel:
     """Train the five SVMs on ``clips`` (list of `handcoach.datasets.Clip`).
 
     Parameters
@@ -473,6 +473,10 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     localiser : BoxLocaliser or None
         A trained localiser to cut the tracks' windows with and keep in the model (in place of
         fitting one when ``config.localiser`` is set).
+    init : WindowCNN or None
+        Fine-tuning (``config.classifier`` "cnn"): a trained network every fit starts from
+        (`WindowCNN`'s ``init``); ``config.cnn``'s channels and hidden units must be its. None:
+        random initial weights.
 
     Raises
     ------
@@ -513,14 +517,20 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     if cnn:
         from handcoach.gestures.cnn import PixelWindow, WindowCNN
 
-        WindowCNN(**config.cnn)._check_params()  # a bad setting fails before any training
+        start = init.as_init() if init is not None else None
+        probe = WindowCNN(**config.cnn, init=start)
+        probe._check_params()  # a bad setting fails before any training
+        if start is not None:
+            probe._check_init((side, side))
         descriptor = PixelWindow(window_shape=(side, side))
         settings = [{}]
         threshold_grid = config.cnn_threshold_grid
 
         def make(setting, threshold=0.0):
             return WindowCNN(**config.cnn, threshold=threshold, window_shape=(side, side),
-                             random_state=config.seed, progress=progress)
+                             random_state=config.seed, progress=progress, init=start)
+    elif init is not None:
+        raise ValueError("train_model's init (a network to start from) needs config.classifier 'cnn'.")
     else:
         descriptor = LBPTransformer(window_shape=(side, side), **config.lbp)
         settings = [{"C": C} for C in config.C_grid]
@@ -610,6 +620,7 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
     classifier = fit_one(make(setting, thr), X, y, "final")
     if cnn:
         classifier.progress = False  # a loaded model has no bar either
+        classifier.init = None  # what it started from is in the weights now
     box_scorer = None
     if config.box_choice:
         box_scorer, box_info = fit_box_scorer(clips, config, descriptor, progress=progress)

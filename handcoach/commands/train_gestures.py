@@ -38,6 +38,8 @@ example:
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6  # one fit, no CV
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6 --work w --workers 2
       # cut on two cores; stopped, the same command goes on from the last epoch; w/windows kept
+  handcoach train-gestures my_clips -o model_mine --init-from builtin:cnn200
+      # the built-in CNN fine-tuned on clips of your own (3 epochs; PyTorch to train)
   handcoach evaluate-gestures model other_clips --report report
 """
 
@@ -130,6 +132,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "on held-out renders 8,16,32 detected 3-5 points less, for 5 %% more speed)")
     parser.add_argument("--epochs", type=int, default=None, metavar="N",
                         help="passes over the training windows of --classifier cnn (default 12)")
+    parser.add_argument("--learning-rate", type=float, default=None, metavar="LR",
+                        help="--classifier cnn: the peak learning rate of the one-cycle schedule (default "
+                             "3e-3; with --init-from 1e-3)")
+    parser.add_argument("--init-from", type=model_arg, default=None, metavar="MODEL",
+                        help="fine-tune: start the CNN from MODEL's trained network (a CNN model, e.g. "
+                             "builtin:cnn200) and train it on CLIPS; the recogniser's settings, the "
+                             "network's size, the localiser, the 'none' threshold and the hold decoder are "
+                             "MODEL's unless given (--k, --threshold, --localiser-from); --epochs default 3")
     parser.add_argument("--no-mirror", action="store_true",
                         help="--classifier cnn: do not mirror training windows left to right (the default "
                              "mirrors half of them, right for gestures that point up or down like the "
@@ -162,6 +172,10 @@ def run(args) -> int:
     clips = [c for _, cs in per_folder for c in cs]
     recognizer = RecognizerConfig()
     threshold_grid = TrainConfig.threshold_grid
+    source = None  # --init-from: the model whose network the training starts from
+    if args.init_from is not None:
+        source = _fine_tuned(args)
+        recognizer = source.config
     if args.steady:
         recognizer = replace(recognizer, decoder=dict(STEADY_DECODER))
         threshold_grid = threshold_grid + (0.625, 0.75)  # a run's mean scores above its least frame
@@ -188,6 +202,16 @@ def run(args) -> int:
         recognizer = replace(recognizer, motion={**recognizer.motion, "dark_threshold": float(args.dark_threshold)})
         MotionROI(**recognizer.motion)  # a bad value is named before any clip is read
     cnn = {}
+    if source is not None:
+        start = source.classifier
+        cnn = {"channels": tuple(int(c) for c in start.channels), "hidden": int(start.hidden), "epochs": 3,
+               "learning_rate": 1e-3, "mirror": bool(start.mirror)}
+    if args.learning_rate is not None:
+        if args.classifier != "cnn":
+            raise ValueError("--learning-rate is a setting of --classifier cnn.")
+        if not (math.isfinite(args.learning_rate) and args.learning_rate > 0):
+            raise ValueError(f"--learning-rate must be a number > 0. Got {args.learning_rate} instead.")
+        cnn["learning_rate"] = args.learning_rate
     if args.epochs is not None:
         if args.classifier != "cnn":
             raise ValueError("--epochs is a setting of --classifier cnn.")
@@ -197,6 +221,9 @@ def run(args) -> int:
     if args.channels is not None:
         if args.classifier != "cnn":
             raise ValueError("--channels is a setting of --classifier cnn.")
+        if source is not None:
+            raise ValueError(f"--channels: --init-from {args.init_from}'s network has {cnn['channels']}; a "
+                             "fine-tuning keeps its size.")
         cnn["channels"] = args.channels
     if args.no_mirror:
         if args.classifier != "cnn":
@@ -215,6 +242,8 @@ def run(args) -> int:
             raise ValueError("--localiser-view, --localiser-epochs, --localiser-steps and --localiser-channels are "
                              "settings of a new fit; --localiser-from reuses a fitted localiser as it is.")
         reuse = _reused_localiser(args.localiser_from, recognizer)
+    elif source is not None and not args.localiser:
+        reuse = source.localiser  # its network read windows cut through this one (None: none)
     if args.localiser_view is not None:
         if not args.localiser:
             raise ValueError("--localiser-view is a setting of --localiser.")
@@ -260,6 +289,8 @@ def run(args) -> int:
             raise ValueError("--C is a setting of the SVMs; --classifier cnn has none.")
     elif args.C is not None:
         raise ValueError("--C is used with --threshold only (cross-validation picks C otherwise).")
+    elif source is not None and args.folds is None:  # MODEL's threshold, one fit
+        fixed = {"n_splits": 0, "cnn_threshold_grid": (float(source.classifier.threshold),)}
     if args.folds is not None and args.threshold is not None:
         raise ValueError("--folds sets the cross-validation that --threshold skips: give one of them.")
     if args.folds is not None and args.folds < 2:
@@ -278,7 +309,12 @@ def run(args) -> int:
         raise ValueError(f"{work}: is a file; --work takes a folder (of cut windows and checkpoints).")
     if work.is_dir() and any(work.iterdir()):
         print(f"{work}: reusing the windows and checkpoints of an earlier run")
-    model = train_model(clips, config, progress=not args.quiet, work=work, workers=args.workers, localiser=reuse)
+    model = train_model(clips, config, progress=not args.quiet, work=work, workers=args.workers, localiser=reuse,
+                        init=source.classifier if source is not None else None)
+    if source is not None:
+        model = replace(model, info={**model.info, "fine_tuned_from": {
+            "model": str(args.init_from), "clips": source.info.get("clips", []),
+            "made_by": source.info.get("made_by", [])}})
     counts = model.info.get("clip_windows", [])
     k = 0
     for folder, cs in per_folder:
@@ -305,6 +341,27 @@ def _channels(text: str) -> tuple:
     if len(ch) != 3 or min(ch) < 1:
         raise argparse.ArgumentTypeError(f"expected three ints >= 1 separated by commas (e.g. 8,16,32), got {text!r}")
     return ch
+
+
+def _fine_tuned(args):
+    """``--init-from MODEL``: the CNN model a fine-tuning starts from, its options checked."""
+    from handcoach.gestures import load_model
+    from handcoach.gestures.cnn import WindowCNN
+
+    source = load_model(args.init_from)
+    if not isinstance(source.classifier, WindowCNN):
+        raise ValueError(f"--init-from: {args.init_from} is a {type(source.classifier).__name__} model; a "
+                         "fine-tuning starts from a CNN model (trained with --classifier cnn, or builtin:cnn200).")
+    stages = {"--steady": args.steady, "--no-light-gain": args.no_light_gain,
+              "--dark-threshold": args.dark_threshold is not None, "--mirror-reads": args.mirror_reads,
+              "--hog-cell": bool(args.hog_cell), "--ternary": bool(args.ternary), "--box-choice": args.box_choice,
+              "--localiser-for": args.localiser_for is not None}
+    given = [flag for flag, on in stages.items() if on]
+    if given:
+        raise ValueError(f"--init-from takes the recogniser's settings from {args.init_from} (its network was "
+                         f"trained on windows cut so); {', '.join(given)} would cut or read them otherwise.")
+    args.classifier = "cnn"
+    return source
 
 
 def _reused_localiser(path, recognizer):

@@ -409,3 +409,91 @@ def test_a_cnn_learns_the_same_weights_from_uint8_windows_as_from_their_float32_
     assert a.weights_.keys() == b.weights_.keys()
     for k in a.weights_:
         np.testing.assert_array_equal(a.weights_[k], b.weights_[k])
+
+
+def test_a_network_started_from_trained_weights_computes_what_they_do():
+    torch = pytest.importorskip("torch")
+    from handcoach.gestures import _cnn_torch
+
+    clf = _random_cnn(seed=3)
+    X = np.random.default_rng(8).integers(0, 256, (64, 256)).astype(np.float32)
+    inp = window_inputs(X, (16, 16))
+    net = _cnn_torch._network(torch, (4, 4, 8), 8, (16, 16), len(CLASSES))
+    _cnn_torch.load_weights(net, clf.weights_, list(range(len(CLASSES))), inp, torch)
+    net.eval()
+    with torch.no_grad():
+        np.testing.assert_allclose(net(torch.from_numpy(inp)).numpy(), forward(clf.weights_, inp), rtol=1e-4, atol=1e-4)
+    back = _cnn_torch.export(net, (16, 16))  # and exported again, the weights it started from
+    for k, v in clf.weights_.items():
+        np.testing.assert_allclose(back[k], v, rtol=1e-5, atol=1e-6, err_msg=k)
+    for norm in net.norms:  # trained on batches like these, each norm passes them through
+        assert not torch.allclose(norm.weight, torch.ones_like(norm.weight))
+
+
+def test_a_started_network_takes_each_class_by_name_and_a_new_one_at_random():
+    torch = pytest.importorskip("torch")
+    from handcoach.gestures import _cnn_torch
+
+    clf = _random_cnn(seed=3)
+    inp = window_inputs(np.random.default_rng(8).integers(0, 256, (8, 256)).astype(np.float32), (16, 16))
+    torch.manual_seed(0)
+    net = _cnn_torch._network(torch, (4, 4, 8), 8, (16, 16), 3)
+    fresh = net.out.weight.detach().clone()
+    _cnn_torch.load_weights(net, clf.weights_, [2, 0, -1], inp, torch)  # none, negative, a class it lacks
+    out = net.out.weight.detach().numpy()
+    np.testing.assert_array_equal(out[0], clf.weights_["out.w"][:, 2])
+    np.testing.assert_array_equal(out[1], clf.weights_["out.w"][:, 0])
+    np.testing.assert_array_equal(out[2], fresh[2].numpy())
+
+
+def test_a_fine_tuning_at_a_tiny_learning_rate_stays_where_it_started():
+    pytest.importorskip("torch")
+    X, y = _shapes(96)
+    start = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=10, batch_size=16, random_state=0).fit(X, y)
+    tuned = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=1, batch_size=16, learning_rate=1e-9, augment=False,
+                      random_state=1, init=start.as_init()).fit(X, y)
+    fresh = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=1, batch_size=16, learning_rate=1e-9, augment=False,
+                      random_state=1).fit(X, y)
+    a, b, c = start.scores(X), tuned.scores(X), fresh.scores(X)
+    assert np.abs(b - a).max() < 0.05 * np.abs(a).max()  # the batch norms' statistics drift a little
+    assert np.abs(c - a).max() > 0.5 * np.abs(a).max()  # a random start is elsewhere
+    np.testing.assert_array_equal(tuned.predict(X), start.predict(X))
+
+
+def test_a_fine_tuning_learns_a_class_its_start_lacks_and_keeps_the_others():
+    pytest.importorskip("torch")
+    X, y = _shapes(240)
+    two = y[:180] != "square"
+    start = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=8, batch_size=16, random_state=0).fit(X[:180][two],
+                                                                                                   y[:180][two])
+    assert start.classes_.tolist() == ["bar", "none"]
+    tuned = WindowCNN(channels=(4, 8, 8), hidden=16, epochs=10, batch_size=16, random_state=0,
+                      init=start.as_init()).fit(X[:180], y[:180])
+    pred, truth = tuned.predict(X[180:]), y[180:]
+    assert np.mean(pred == truth) >= 0.9
+    assert np.mean(pred[truth == "square"] == "square") >= 0.8
+    assert np.all(pred[truth == "bar"] == "bar")
+
+
+@pytest.mark.parametrize("init, match", [
+    ("a model", "'init' parameter .* dict with 'weights'"),
+    ({"weights": {}, "classes": "ab"}, "'init' parameter"),
+])
+def test_a_bad_init_is_named(init, match):
+    with pytest.raises(ValueError, match=match):
+        WindowCNN(init=init)._check_params()
+
+
+def test_an_init_of_another_size_names_the_arrays_that_differ():
+    start = _random_cnn(channels=(4, 4, 8), hidden=8)
+    X = np.random.default_rng(0).integers(0, 256, (12, 256)).astype(np.uint8)
+    with pytest.raises(ValueError, match=r"conv1.w is \(4, 50\), expected \(8, 50\)"):
+        WindowCNN(channels=(8, 4, 8), hidden=8, window_shape=(16, 16), init=start.as_init()).fit(X, CLASSES[np.arange(12) % 6])
+
+
+def test_as_init_copies_the_weights_and_names_the_classes():
+    clf = _random_cnn()
+    init = clf.as_init()
+    assert init["classes"] == CLASSES.tolist()
+    init["weights"]["out.b"][:] = 0
+    assert np.any(clf.weights_["out.b"] != 0)

@@ -569,3 +569,53 @@ def test_evaluate_gestures_says_how_it_retimes_the_decoder_for_clips_at_another_
     assert main(["evaluate-gestures", str(model), str(tmp_path / "clips30"), "--report", str(tmp_path / "r30"),
                  "--quiet"]) == 0
     assert "hold decoder runs with" not in capsys.readouterr().out  # at the model's own rate: nothing changes
+
+
+def test_init_from_an_svm_model_is_refused_by_name(synth_clips, synth_model, tmp_path, capsys):
+    from handcoach.gestures import save_model
+
+    svm = save_model(synth_model, tmp_path / "svm")
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--init-from", str(svm)]) == 2
+    err = capsys.readouterr().err
+    assert f"--init-from: {svm} is a GestureSVMs model" in err and "CNN model" in err
+    assert not (tmp_path / "m").exists()
+
+
+@pytest.mark.parametrize("flags, named", [
+    (["--dark-threshold", "5"], "--dark-threshold"),
+    (["--no-light-gain"], "--no-light-gain"),
+    (["--mirror-reads"], "--mirror-reads"),
+    (["--channels", "8,16,32"], "keeps its size"),
+])
+def test_init_from_refuses_settings_that_would_cut_or_size_it_otherwise(flags, named, synth_clips, tmp_path, capsys):
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--init-from", "builtin:cnn200",
+                 *flags]) == 2
+    assert named in capsys.readouterr().err
+    assert not (tmp_path / "m").exists()
+
+
+def test_init_from_without_pytorch_says_how_to_install_it_and_writes_nothing(synth_clips, tmp_path, capsys, no_torch):
+    assert main(["train-gestures", str(synth_clips), "-o", str(tmp_path / "m"), "--init-from", "builtin:cnn200"]) == 2
+    assert "needs PyTorch" in capsys.readouterr().err
+    assert not (tmp_path / "m").exists()
+
+
+def test_a_fine_tuned_model_keeps_its_starts_settings_and_says_where_it_came_from(synth_clips, tmp_path, capsys):
+    pytest.importorskip("torch")
+    from handcoach.gestures import load_model
+
+    model = tmp_path / "tuned"
+    assert main(["train-gestures", str(synth_clips), "-o", str(model), "--init-from", "builtin:cnn200",
+                 "--epochs", "1", "--quiet"]) == 0
+    start, tuned = load_model("builtin:cnn200"), load_model(model)
+    assert tuned.config == start.config  # its decoder, smoothing and rate too
+    assert tuned.classifier.threshold == start.classifier.threshold
+    assert tuned.classifier.channels == start.classifier.channels
+    assert tuned.localiser.weights.keys() == start.localiser.weights.keys()
+    for k, v in start.localiser.weights.items():
+        np.testing.assert_array_equal(tuned.localiser.weights[k], v)
+    assert not np.array_equal(tuned.classifier.weights_["out.w"], start.classifier.weights_["out.w"])
+    came = tuned.info["fine_tuned_from"]
+    assert came["model"].endswith("cnn200.npz") and came["made_by"] == start.info["made_by"]
+    assert tuned.info["train_config"]["cnn"]["epochs"] == 1
+    assert tuned.info["train_config"]["cnn"]["learning_rate"] == 1e-3
