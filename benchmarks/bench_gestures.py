@@ -42,9 +42,10 @@ def _frames(size, n, seed=0, source="render"):
 
         from handcoach.datasets import open_clip, render_clip
 
-        path = Path(tempfile.mkdtemp(prefix="bench-gestures-")) / "clip.mkv"
-        render_clip(path, seed, size=size, fps=30.0)
-        frames = [f for _, _, f in open_clip(path).frames()]
+        with tempfile.TemporaryDirectory(prefix="bench-gestures-") as tmp:  # gone once read
+            path = Path(tmp) / "clip.mkv"
+            render_clip(path, seed, size=size, fps=30.0)
+            frames = [f for _, _, f in open_clip(path).frames()]
         while len(frames) < n:
             frames += frames[: n - len(frames)]
         return frames[:n]
@@ -68,11 +69,12 @@ def _quick_model():
     from handcoach.datasets import list_clips
     from handcoach.gestures import TrainConfig, train_model
 
-    folder = Path(tempfile.mkdtemp(prefix="bench-gestures-"))
-    for i in range(3):
-        synth.write_clip(folder / f"c{i}.mkv", synth.GESTURES, seed=i)
-    return train_model(list_clips(folder), TrainConfig(C_grid=(0.3,), threshold_grid=(0.0,), n_splits=2),
-                       progress=False, log=lambda *a: None)
+    with tempfile.TemporaryDirectory(prefix="bench-gestures-") as tmp:
+        folder = Path(tmp)
+        for i in range(3):
+            synth.write_clip(folder / f"c{i}.mkv", synth.GESTURES, seed=i)
+        return train_model(list_clips(folder), TrainConfig(C_grid=(0.3,), threshold_grid=(0.0,), n_splits=2),
+                           progress=False, log=lambda *a: None)
 
 
 class Straightforward:
