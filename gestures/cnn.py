@@ -120,31 +120,28 @@ def view_inputs(greys, masks) -> np.ndarray:
 
 
 def _conv(x, w, b):
-    """Same-padded convolution of CNHW ``x`` (channels first, then windows) with ``w``
-    ``(c_out, c_in*k*k)`` (PyTorch's order of a kernel's values): im2col by k*k slice copies,
-    then one matrix product for all the windows, giving CNHW again. A frame's few windows make
-    one product of n times the columns rather than n thin ones: 20-30 % less time for 2-8
-    windows (issue 5's closing note, session 32)."""
-    c, n, h, wd = x.shape
+    """Same-padded convolution of NCHW ``x`` with ``w`` ``(c_out, c_in*k*k)`` (PyTorch's order of
+    a kernel's values): im2col by k*k slice copies, then one matrix product per window."""
+    n, c, h, wd = x.shape
     k = math.isqrt(w.shape[1] // c)
     p = k // 2
-    xp = np.zeros((c, n, h + 2 * p, wd + 2 * p), np.float32)
+    xp = np.zeros((n, c, h + 2 * p, wd + 2 * p), np.float32)
     xp[:, :, p:p + h, p:p + wd] = x
-    cols = np.empty((c, k, k, n, h, wd), np.float32)
+    cols = np.empty((n, c, k, k, h, wd), np.float32)
     for dy in range(k):
         for dx in range(k):
-            cols[:, dy, dx] = xp[:, :, dy:dy + h, dx:dx + wd]
-    out = w @ cols.reshape(c * k * k, n * h * wd)
+            cols[:, :, dy, dx] = xp[:, :, dy:dy + h, dx:dx + wd]
+    out = np.matmul(w, cols.reshape(n, c * k * k, h * wd))
     out += b[:, None]
-    return out.reshape(-1, n, h, wd)
+    return out.reshape(n, -1, h, wd)
 
 
 def _relu_pool(x):
-    """2 x 2 max pooling over the last two axes, then ReLU (they commute), by pairwise maxima (a
-    reduction over two axes at once is twenty times slower in numpy)."""
-    c, n, h, w = x.shape
-    y = x.reshape(c, n, h // 2, 2, w)
-    y = np.maximum(y[:, :, :, 0], y[:, :, :, 1]).reshape(c, n, h // 2, w // 2, 2)
+    """2 x 2 max pooling, then ReLU (they commute), by pairwise maxima (a reduction over two
+    axes at once is twenty times slower in numpy)."""
+    n, c, h, w = x.shape
+    y = x.reshape(n, c, h // 2, 2, w)
+    y = np.maximum(y[:, :, :, 0], y[:, :, :, 1]).reshape(n, c, h // 2, w // 2, 2)
     y = np.maximum(y[..., 0], y[..., 1])
     return np.maximum(y, 0.0, out=y)
 
@@ -177,10 +174,10 @@ def forward(weights: dict, inputs: np.ndarray) -> np.ndarray:
 
 
 def _forward(weights, inputs):
-    x = inputs.transpose(1, 0, 2, 3)  # CNHW through the convolutions (`_conv`)
+    x = inputs
     for name in LAYERS[:3]:
         x = _relu_pool(_conv(x, weights[f"{name}.w"], weights[f"{name}.b"]))
-    x = x.transpose(1, 0, 2, 3).reshape(len(inputs), -1)  # each window's features in NCHW order
+    x = x.reshape(len(x), -1)
     x = np.maximum(x @ weights["dense.w"] + weights["dense.b"], 0.0)
     return x @ weights["out.w"] + weights["out.b"]
 
