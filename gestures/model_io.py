@@ -37,14 +37,14 @@ from handcoach.gestures.classifier import GestureSVMs
 from handcoach.gestures.descriptor import LBPTransformer
 from handcoach.gestures.pipeline import RecognizerConfig
 
-__all__ = ["GestureModel", "save_model", "load_model", "model_file", "builtin_models", "BUILTIN",
+__all__ = ["GestureModel", "save_model", "load_model", "model_file", "model_name", "builtin_models", "BUILTIN",
            "MODEL_FORMAT", "MODEL_VERSION"]
 
 MODEL_FORMAT = "handcoach-gesture-model"
 MODEL_VERSION = 1
 
 BUILTIN = "builtin:"
-"""The prefix that names a model which comes with handcoach: ``builtin:cnn200``."""
+"""The prefix that names a model which comes with handcoach: ``builtin:cnn400``."""
 
 _BUILTIN_DIR = Path(__file__).with_name("models")
 
@@ -149,11 +149,26 @@ def _jsonable(v):
 def builtin_models() -> dict[str, Path]:
     """The gesture models that come with handcoach: name -> file (``builtin:NAME`` names one).
 
-    ``cnn200``: the CNN with its box localiser, trained on 200 of ``handcoach render-clips``'
-    clips (how, and what it detects on renders it was not trained on: ``docs/gestures.md``,
-    "The built-in model"). Running it needs only numpy.
+    ``cnn400``: ``cnn200``'s network fine-tuned on 400 clips (its 200 and 200 more), the one to
+    use. ``cnn200``: the CNN with its box localiser, trained on 200 of ``handcoach
+    render-clips``' clips. How they were made, and what they detect on renders they were not
+    trained on: ``docs/gestures.md``, "The built-in models". Running them needs only numpy.
     """
     return {p.stem: p for p in sorted(_BUILTIN_DIR.glob("*.npz"))}
+
+
+def model_name(path) -> str:
+    """``builtin:NAME`` for a built-in model's file, else the path as given (for a model's
+    record of where it came from: not this machine's install folder).
+
+    >>> model_name(builtin_models()["cnn200"])
+    'builtin:cnn200'
+    """
+    p = Path(path)
+    for name, f in builtin_models().items():
+        if p.resolve() == f.resolve():
+            return BUILTIN + name
+    return str(path)
 
 
 def model_file(spec) -> Path:

@@ -38,7 +38,7 @@ example:
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6  # one fit, no CV
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6 --work w --workers 2
       # cut on two cores; stopped, the same command goes on from the last epoch; w/windows kept
-  handcoach train-gestures my_clips -o model_mine --init-from builtin:cnn200
+  handcoach train-gestures my_clips -o model_mine --init-from builtin:cnn400
       # the built-in CNN fine-tuned on clips of your own (3 epochs; PyTorch to train)
   handcoach evaluate-gestures model other_clips --report report
 """
@@ -137,7 +137,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "3e-3; with --init-from 1e-3)")
     parser.add_argument("--init-from", type=model_arg, default=None, metavar="MODEL",
                         help="fine-tune: start the CNN from MODEL's trained network (a CNN model, e.g. "
-                             "builtin:cnn200) and train it on CLIPS; the recogniser's settings, the "
+                             "builtin:cnn400) and train it on CLIPS; the recogniser's settings, the "
                              "network's size, the localiser, the 'none' threshold and the hold decoder are "
                              "MODEL's unless given (--k, --threshold, --localiser-from); --epochs default 3")
     parser.add_argument("--no-mirror", action="store_true",
@@ -163,6 +163,7 @@ def run(args) -> int:
 
     from handcoach.datasets import list_clips
     from handcoach.gestures import RecognizerConfig, TrainConfig, save_model, train_model
+    from handcoach.gestures.model_io import model_name
     from handcoach.gestures.pipeline import STEADY_DECODER
 
     if args.output.is_dir():
@@ -313,7 +314,7 @@ def run(args) -> int:
                         init=source.classifier if source is not None else None)
     if source is not None:
         model = replace(model, info={**model.info, "fine_tuned_from": {
-            "model": str(args.init_from), "clips": source.info.get("clips", []),
+            "model": model_name(args.init_from), "clips": source.info.get("clips", []),
             "made_by": source.info.get("made_by", [])}})
     counts = model.info.get("clip_windows", [])
     k = 0
@@ -351,7 +352,7 @@ def _fine_tuned(args):
     source = load_model(args.init_from)
     if not isinstance(source.classifier, WindowCNN):
         raise ValueError(f"--init-from: {args.init_from} is a {type(source.classifier).__name__} model; a "
-                         "fine-tuning starts from a CNN model (trained with --classifier cnn, or builtin:cnn200).")
+                         "fine-tuning starts from a CNN model (trained with --classifier cnn, or builtin:cnn400).")
     stages = {"--steady": args.steady, "--no-light-gain": args.no_light_gain,
               "--dark-threshold": args.dark_threshold is not None, "--mirror-reads": args.mirror_reads,
               "--hog-cell": bool(args.hog_cell), "--ternary": bool(args.ternary), "--box-choice": args.box_choice,

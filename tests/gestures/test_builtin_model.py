@@ -1,5 +1,5 @@
-"""The gesture model that comes with handcoach (``builtin:cnn200``): found by name, read by numpy
-alone, and a recogniser of renders it was not trained on."""
+"""The gesture models that come with handcoach (``builtin:cnn400``, ``builtin:cnn200``): found by
+name, read by numpy alone, and recognisers of renders they were not trained on."""
 from pathlib import Path
 
 import numpy as np
@@ -10,14 +10,15 @@ from handcoach.gestures import BUILTIN, builtin_models, evaluate, load_model, mo
 from handcoach.gestures.cnn import WindowCNN
 
 
-def test_builtin_cnn200_is_a_file_of_the_package_and_loads_by_name(no_torch):
-    assert "cnn200" in builtin_models()
-    path = model_file(BUILTIN + "cnn200")
-    assert path == builtin_models()["cnn200"] and path.is_file()
+@pytest.mark.parametrize("name", ["cnn400", "cnn200"])
+def test_a_builtin_model_is_a_file_of_the_package_and_loads_by_name(name, no_torch):
+    assert name in builtin_models()
+    path = model_file(BUILTIN + name)
+    assert path == builtin_models()[name] and path.is_file()
     assert path.parent.name == "models" and path.parent.parent.name == "gestures"
     with np.load(path, allow_pickle=False) as z:  # raises on any object array
         assert all(z[k].dtype != object for k in z.files)
-    model = load_model("builtin:cnn200")  # PyTorch hidden: running it needs only numpy
+    model = load_model(BUILTIN + name)  # PyTorch hidden: running it needs only numpy
     assert isinstance(model.classifier, WindowCNN) and model.localiser is not None
     # the decoder it was saved with: scores smoothed by 0.8, holds of 8 frames at threshold 4
     assert model.config.smooth == 0.8 and model.config.decoder["k"] == 8 and model.classifier.threshold == 4.0
@@ -45,12 +46,23 @@ def test_the_command_line_names_an_unknown_builtin_model_before_any_work(synthet
     assert "builtin:nope: handcoach has no built-in gesture model" in capsys.readouterr().err
 
 
-def test_the_builtin_model_detects_most_gestures_of_renders_it_was_not_trained_on(synthetic_clips, tmp_path):
+def test_cnn400_is_cnn200s_network_fine_tuned_with_its_settings_kept():
+    big, small = load_model("builtin:cnn400"), load_model("builtin:cnn200")
+    assert big.config == small.config and big.classifier.threshold == small.classifier.threshold
+    assert big.info["fine_tuned_from"]["model"] == "builtin:cnn200"
+    assert len(big.info["clips"]) == 400 and big.info["made_by"][:len(small.info["made_by"])] == small.info["made_by"]
+    for k, v in small.localiser.weights.items():  # the windows it learnt on were cut through this one
+        np.testing.assert_array_equal(big.localiser.weights[k], v)
+
+
+@pytest.mark.parametrize("name", ["cnn400", "cnn200"])
+def test_a_builtin_model_detects_most_gestures_of_renders_it_was_not_trained_on(name, synthetic_clips, tmp_path):
     # The test clips are rendered from seeds of their own (tests/conftest.py), not those of the
-    # model's training clips; on 245 such held-out segments it detected 86.9 % with 1.7 false
-    # alarms per minute (docs/gestures.md, "The built-in model"). The floor here is far below
-    # that: it fails when the file, the format or the pipeline stop fitting one another.
-    report = evaluate(load_model("builtin:cnn200"), synthetic_clips, tmp_path / "r", progress=False,
+    # models' training clips; on 245 such held-out segments cnn400 detected 88.6 % with 1.35
+    # false alarms per minute and cnn200 86.9 % with 1.71 (docs/gestures.md, "The built-in
+    # models"). The floor here is far below that: it fails when the file, the format or the
+    # pipeline stop fitting one another.
+    report = evaluate(load_model(BUILTIN + name), synthetic_clips, tmp_path / "r", progress=False,
                       log=lambda *a: None)
     assert report["segments"] == 10
     assert report["mean_detection_rate"] >= 0.6

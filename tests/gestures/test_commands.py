@@ -616,6 +616,6 @@ def test_a_fine_tuned_model_keeps_its_starts_settings_and_says_where_it_came_fro
         np.testing.assert_array_equal(tuned.localiser.weights[k], v)
     assert not np.array_equal(tuned.classifier.weights_["out.w"], start.classifier.weights_["out.w"])
     came = tuned.info["fine_tuned_from"]
-    assert came["model"].endswith("cnn200.npz") and came["made_by"] == start.info["made_by"]
+    assert came["model"] == "builtin:cnn200" and came["made_by"] == start.info["made_by"]
     assert tuned.info["train_config"]["cnn"]["epochs"] == 1
     assert tuned.info["train_config"]["cnn"]["learning_rate"] == 1e-3
