@@ -131,7 +131,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="--classifier cnn: filters of the network's three convolutions (default 16,32,64; "
                              "on held-out renders 8,16,32 detected 3-5 points less, for 5 %% more speed)")
     parser.add_argument("--epochs", type=int, default=None, metavar="N",
-                        help="passes over the training windows of --classifier cnn (default 12)")
+                        help="passes over the training windows of --classifier cnn (default 12; with --init-from 3)")
     parser.add_argument("--learning-rate", type=float, default=None, metavar="LR",
                         help="--classifier cnn: the peak learning rate of the one-cycle schedule (default "
                              "3e-3; with --init-from 1e-3)")
