@@ -8,6 +8,11 @@ from pathlib import Path
 
 from handcoach.commands import model_arg
 
+FINE_TUNE_EPOCHS = 3
+FINE_TUNE_LEARNING_RATE = 1e-3
+"""--init-from's defaults: a fine-tuning's passes over the windows and peak learning rate (from
+builtin:cnn200 on 400 clips: 88.6 % / 1.35 on the five held-out sets; docs/gestures.md)."""
+
 NAME = "train-gestures"
 HELP = "train the gesture recogniser (LBP histograms + five SVMs, or a CNN) from annotated clip folders"
 DESCRIPTION = """\
@@ -131,15 +136,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="--classifier cnn: filters of the network's three convolutions (default 16,32,64; "
                              "on held-out renders 8,16,32 detected 3-5 points less, for 5 %% more speed)")
     parser.add_argument("--epochs", type=int, default=None, metavar="N",
-                        help="passes over the training windows of --classifier cnn (default 12; with --init-from 3)")
+                        help=f"passes over the training windows of --classifier cnn (default 12; with --init-from "
+                             f"{FINE_TUNE_EPOCHS})")
     parser.add_argument("--learning-rate", type=float, default=None, metavar="LR",
                         help="--classifier cnn: the peak learning rate of the one-cycle schedule (default "
-                             "3e-3; with --init-from 1e-3)")
+                             f"3e-3; with --init-from {FINE_TUNE_LEARNING_RATE:g})")
     parser.add_argument("--init-from", type=model_arg, default=None, metavar="MODEL",
                         help="fine-tune: start the CNN from MODEL's trained network (a CNN model, e.g. "
                              "builtin:cnn400) and train it on CLIPS; the recogniser's settings, the "
                              "network's size, the localiser, the 'none' threshold and the hold decoder are "
-                             "MODEL's unless given (--k, --threshold, --localiser-from); --epochs default 3")
+                             f"MODEL's unless given (--k, --threshold, --localiser-from); --epochs default "
+                             f"{FINE_TUNE_EPOCHS}")
     parser.add_argument("--no-mirror", action="store_true",
                         help="--classifier cnn: do not mirror training windows left to right (the default "
                              "mirrors half of them, right for gestures that point up or down like the "
@@ -205,8 +212,8 @@ def run(args) -> int:
     cnn = {}
     if source is not None:
         start = source.classifier
-        cnn = {"channels": tuple(int(c) for c in start.channels), "hidden": int(start.hidden), "epochs": 3,
-               "learning_rate": 1e-3, "mirror": bool(start.mirror)}
+        cnn = {"channels": tuple(int(c) for c in start.channels), "hidden": int(start.hidden),
+               "epochs": FINE_TUNE_EPOCHS, "learning_rate": FINE_TUNE_LEARNING_RATE, "mirror": bool(start.mirror)}
     if args.learning_rate is not None:
         if args.classifier != "cnn":
             raise ValueError("--learning-rate is a setting of --classifier cnn.")
@@ -345,7 +352,8 @@ def _channels(text: str) -> tuple:
 
 
 def _fine_tuned(args):
-    """``--init-from MODEL``: the CNN model a fine-tuning starts from, its options checked."""
+    """``--init-from MODEL``: the CNN model a fine-tuning starts from, the options checked against
+    it (and ``args.classifier`` set to "cnn")."""
     from handcoach.gestures import load_model
     from handcoach.gestures.cnn import WindowCNN
 
