@@ -169,11 +169,16 @@ class HoldDecoder:
         self.k, self.release = k, release
         self._named = deque(self._named, maxlen=k)
 
-    def update(self, t: float, label: str, score: float = 0.0):
+    def update(self, t: float, label: str, score: float = 0.0, k: int | None = None):
         """Feed one frame's label (with ``steady``: the best-named gesture, whatever its score)
-        and score; returns a `GestureEvent` when a hold starts, else None."""
+        and score; returns a `GestureEvent` when a hold starts, else None. ``k``: on this frame
+        a hold starts (or switches) after this many frames of a run instead of ``self.k``
+        (`TrackHolds`' ``other_k``; not with ``steady``)."""
         self._frame += 1
-        k = self.k
+        if k is None:
+            k = self.k
+        elif self.steady:
+            raise ValueError(f"HoldDecoder.update: a steady decoder holds after its own k frames; got k={k!r}.")
         if self.steady:
             label, score = self._steady(label, score)
             k = 1
@@ -273,10 +278,24 @@ class TrackHolds:
     At most one event per frame (the first track's, in the order given — oldest first in the
     pipeline), and none for a gesture another track is already holding (one hand seen twice).
 
+    With ``other_k``, one person's one hand: while the track whose event came last is still
+    reported, every other track's hold starts only after ``other_k`` frames (a mover elsewhere in
+    the room, a face, a second arm, has to read a gesture for longer); once that track is gone,
+    every track holds after ``k`` again. Replayed on the built-in cnn400's tracks (issue 5,
+    docs/gestures.md), ``other_k`` = 12 frames with k = 8: on renderer 3's five held-out sets
+    88.5 % detected with 0.90 false alarms per minute against 88.6 % with 1.35 (at threshold 5:
+    86.9 % with 0.36 against 86.1 % with 0.54); on ``val`` 91.3 % / 1.27 against 90.5 % / 1.48;
+    on two sets rendered for the check (20 clips) 87.6 % / 0.44 both ways. Most false alarms it
+    removes came from a second track in an outdoor scene; 16 frames lost one or two more
+    segments on the check sets.
+
     Parameters
     ----------
     k, release, none_label, steady, threshold
         As `HoldDecoder`, for every track.
+    other_k : int or None, default=None
+        Frames (at least ``k``) a track other than the one of the last event needs while that
+        one is reported; None: ``k`` for every track. Not with ``steady``.
 
     Examples
     --------
@@ -289,9 +308,11 @@ class TrackHolds:
     ('positive', 0.2)
     """
 
-    def __init__(self, k=3, release=3, none_label="none", steady=False, threshold=0.0):
+    def __init__(self, k=3, release=3, none_label="none", steady=False, threshold=0.0, other_k=None):
         # validates the parameters
         HoldDecoder(k=k, release=release, none_label=none_label, steady=steady, threshold=threshold)
+        _check_other_k(other_k, k, steady)
+        self.other_k = other_k
         self.k = k
         self.release = release
         self.none_label = none_label
@@ -305,10 +326,13 @@ class TrackHolds:
         self._frame = -1
         self._announced = None  # track id of the last event
 
-    def retime(self, k: int, release: int) -> None:
-        """`HoldDecoder.retime` for every track's decoder and the tracks to come."""
+    def retime(self, k: int, release: int, other_k: int | None = None) -> None:
+        """`HoldDecoder.retime` for every track's decoder and the tracks to come; ``other_k``
+        too when given (None: kept)."""
         HoldDecoder(k=k, release=release)  # validates
-        self.k, self.release = k, release
+        other_k = self.other_k if other_k is None else other_k
+        _check_other_k(other_k, k, self.steady)  # a kept other_k below the new k is named too
+        self.k, self.release, self.other_k = k, release, other_k
         for dec in self._decoders.values():
             dec.retime(k, release)
 
@@ -329,13 +353,17 @@ class TrackHolds:
         old = self._decoders
         new = {}
         started = []
+        observations = list(observations)
+        focus = None  # the track of the last event, while it is reported (other_k)
+        if self.other_k is not None and any(tid == self._announced for tid, _, _ in observations):
+            focus = self._announced
         for tid, label, score in observations:
             dec = old.get(tid)
             if dec is None:
                 dec = HoldDecoder(k=self.k, release=self.release, none_label=self.none_label,
                                   steady=self.steady, threshold=self.threshold)
             new[tid] = dec
-            ev = dec.update(t, label, score)
+            ev = dec.update(t, label, score, self.other_k if focus is not None and tid != focus else None)
             if ev is not None:
                 started.append((tid, ev))
         self._decoders = new
@@ -345,3 +373,15 @@ class TrackHolds:
                 self._announced = tid
                 return replace(ev, frame=self._frame)
         return None
+
+
+def _check_other_k(other_k, k, steady) -> None:
+    """`TrackHolds`' ``other_k``: None, or a whole number of frames >= ``k``, not with ``steady``."""
+    if other_k is None:
+        return
+    if isinstance(other_k, bool) or not isinstance(other_k, int) or other_k < k:
+        raise ValueError(f"The 'other_k' parameter of TrackHolds must be None or a whole number of frames "
+                         f">= k ({k}). Got {other_k!r} instead.")
+    if steady:
+        raise ValueError("The 'other_k' parameter of TrackHolds needs steady=False (a steady decoder "
+                         "holds after its own k frames).")

@@ -64,7 +64,7 @@ from pathlib import Path
 import numpy as np
 
 from handcoach.gestures.decoder import ScoreSmoother
-from handcoach.gestures.pipeline import GestureRecognizer, make_decoder, retimed
+from handcoach.gestures.pipeline import GestureRecognizer, make_decoder, retimed, with_hold
 from handcoach.gestures.roi import box_intersection, box_iou
 
 __all__ = ["PRE_MARGIN_S", "POST_MARGIN_S", "OPERATING_THRESHOLDS", "CNN_OPERATING_THRESHOLDS", "match_segments", "evaluate",
@@ -339,8 +339,9 @@ def operating_points(model, clips, runs, thresholds=None, k=None) -> list:
     on the track scores ``runs`` recorded (see the module's docstring). One dict per threshold
     (ascending; the model's own included and marked ``"model": True``); ``thresholds`` None:
     `OPERATING_THRESHOLDS`, or `CNN_OPERATING_THRESHOLDS` for a CNN model. ``k``: replay a
-    decoder that holds after ``k`` frames (its other settings the model's; None: the model's
-    ``k``); every dict carries its ``"k"``, and ``"model"`` only at the model's ``k``."""
+    decoder that holds after ``k`` frames (its other settings the model's, ``other_track_k``
+    scaled with it; None: the model's ``k``); every dict carries its ``"k"``, and ``"model"``
+    only at the model's ``k``."""
     if thresholds is None:
         thresholds = CNN_OPERATING_THRESHOLDS if hasattr(model.classifier, "weights_") else OPERATING_THRESHOLDS
 
@@ -350,7 +351,7 @@ def operating_points(model, clips, runs, thresholds=None, k=None) -> list:
     own_k = config.decoder.get("k", 3)
     k = own_k if k is None else int(k)
     if k != own_k:
-        config = replace(config, decoder={**config.decoder, "k": k})
+        config = with_hold(config, k)
     own = float(model.classifier.threshold)
     none = model.classifier.none_label
     steady = bool(config.decoder.get("steady", False))

@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 import cv2
 import numpy as np
 
-from handcoach.gestures.decoder import GestureEvent, HoldDecoder, ScoreSmoother, TrackHolds
+from handcoach.gestures.decoder import GestureEvent, HoldDecoder, ScoreSmoother, TrackHolds, _check_other_k
 from handcoach.gestures.roi import ColourEdgeROI, MotionROI, SkinBox, box_iou
 from handcoach.gestures.tracking import HandTracker
 
@@ -114,6 +114,13 @@ class RecognizerConfig:
     `ScoreSmoother`'s notes. Not the default: on the five held-out renders it moved the CNN's
     operating point along its curve more than it raised the curve."""
 
+    other_track_k: int | None = None
+    """With ``per_track_holds``: while the track whose event came last is still tracked, another
+    track's hold starts only after this many frames (`TrackHolds`' ``other_k``: one person's one
+    hand; a mover elsewhere must read a gesture for longer); None: after ``k`` on every track (as
+    models written before this setting). At the model's ``fps``, scaled as ``k`` is.
+    `evaluate-gestures --other-track-k K`; measured in `TrackHolds`' notes."""
+
     fps: float | None = None
     """The frame rate (frames/s) the decoder's frame counts (``k``, ``release``) and ``smooth``
     are set for: `train_model` writes its clips' rate. On a stream at another rate (more than
@@ -164,6 +171,16 @@ class RecognizerConfig:
         for name in ("motion", "edges", "tracker", "decoder"):
             if not isinstance(getattr(self, name), dict):
                 raise ValueError(f"The '{name}' field of RecognizerConfig must be a dict of parameters.")
+        if self.other_track_k is not None:
+            if not self.per_track_holds:
+                raise ValueError("The 'other_track_k' field of RecognizerConfig needs per_track_holds=True "
+                                 "(one hold decoder per track).")
+            held = HoldDecoder(**self.decoder)
+            try:
+                _check_other_k(self.other_track_k, held.k, held.steady)
+            except ValueError as exc:
+                raise ValueError(str(exc).replace("'other_k' parameter of TrackHolds",
+                                                  "'other_track_k' field of RecognizerConfig")) from None
         if self.skin is not None and not isinstance(self.skin, dict):
             raise ValueError(
                 f"The 'skin' field of RecognizerConfig must be a dict of SkinBox parameters or None. "
@@ -258,7 +275,21 @@ def retimed(config: RecognizerConfig, fps: float | None) -> RecognizerConfig:
     held = HoldDecoder(**config.decoder)  # its defaults where the config names none
     k = max(round(held.k * ratio), min(held.k, MIN_HOLD_FRAMES))
     decoder = {**config.decoder, "k": k, "release": max(1, round(held.release * ratio))}
-    return replace(config, decoder=decoder, smooth=config.smooth ** (1.0 / ratio) if config.smooth else 0.0)
+    other = None if config.other_track_k is None else max(k, round(config.other_track_k * ratio))
+    return replace(config, decoder=decoder, smooth=config.smooth ** (1.0 / ratio) if config.smooth else 0.0,
+                   other_track_k=other)
+
+
+def with_hold(config: RecognizerConfig, k: int) -> RecognizerConfig:
+    """``config`` with holds after ``k`` frames, and ``other_track_k`` (if set) scaled by the same
+    factor (at least ``k``).
+
+    >>> with_hold(RecognizerConfig(decoder={"k": 8, "release": 3}, other_track_k=12), 4).other_track_k
+    6
+    """
+    own = HoldDecoder(**config.decoder).k
+    other = None if config.other_track_k is None else max(k, round(config.other_track_k * k / own))
+    return replace(config, decoder={**config.decoder, "k": k}, other_track_k=other)
 
 
 def make_decoder(config: RecognizerConfig, threshold: float):
@@ -267,7 +298,7 @@ def make_decoder(config: RecognizerConfig, threshold: float):
     kw = config.decoder
     if kw.get("steady", False):
         kw = {**kw, "threshold": float(threshold)}
-    return TrackHolds(**kw) if config.per_track_holds else HoldDecoder(**kw)
+    return TrackHolds(**kw, other_k=config.other_track_k) if config.per_track_holds else HoldDecoder(**kw)
 
 
 @dataclass
@@ -675,7 +706,10 @@ class GestureRecognizer:
         """Run the decoder, the smoother and the finder for a stream at ``rate`` (None: as set)."""
         c = retimed(self.model.config, rate)
         held = HoldDecoder(**c.decoder)
-        if (held.k, held.release) != (self.decoder.k, self.decoder.release):
+        if isinstance(self.decoder, TrackHolds):
+            if (held.k, held.release, c.other_track_k) != (self.decoder.k, self.decoder.release, self.decoder.other_k):
+                self.decoder.retime(held.k, held.release, c.other_track_k)
+        elif (held.k, held.release) != (self.decoder.k, self.decoder.release):
             self.decoder.retime(held.k, held.release)
         self.smoother.alpha = float(c.smooth)
         self._ratio = rate_ratio(self.model.config, rate)

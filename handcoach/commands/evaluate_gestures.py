@@ -30,8 +30,9 @@ another hold length (frames above the threshold before a hold starts; report.md'
 lengths shows what each would trade), --release with another number of frames that end a hold,
 --localiser-feedback (a model with a box localiser) with each moved box fused into its
 track's Kalman filter, --dark-threshold with the motion threshold lowered where the room is
-dark, and --smooth with every track's scores smoothed over its frames (a hand read as its
-gesture on most frames, not on k in a row, is held); --save-model then writes the model with them: a stricter model for a
+dark, --smooth with every track's scores smoothed over its frames (a hand read as its
+gesture on most frames, not on k in a row, is held), and --other-track-k with one hand assumed
+(while the track of the last event is tracked, other tracks hold only after K frames); --save-model then writes the model with them: a stricter model for a
 study that cannot afford false alarms, chosen from figures you have seen (best on clips that
 are not the ones you will report).
 
@@ -86,6 +87,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--release", type=int, metavar="R",
                         help="run with holds that end after R frames without their gesture instead "
                              "of the model's release")
+    parser.add_argument("--other-track-k", type=int, metavar="K",
+                        help="run with one person's one hand: while the track of the last event is "
+                             "still tracked, another track's hold starts only after K frames (>= the "
+                             "hold's k; at the model's rate). On held-out renders K = 12 with the "
+                             "built-in CNN's k = 8 cut false alarms from 1.35 to 0.90 per minute at "
+                             "the same detection (docs/gestures.md)")
     parser.add_argument("--localiser-feedback", action="store_true",
                         help="a model with a box localiser: fuse each moved box into its track's "
                              "Kalman filter too (the track follows the hand the localiser finds)")
@@ -103,8 +110,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="read every window as it is and mirrored left to right and average the two "
                              "scores (a second classification per window)")
     parser.add_argument("--save-model", type=Path, metavar="OUT",
-                        help="with --threshold, --k, --release, --localiser-feedback, --dark-threshold, "
-                             "--smooth or --mirror-reads: write the "
+                        help="with --threshold, --k, --release, --other-track-k, --localiser-feedback, "
+                             "--dark-threshold, --smooth or --mirror-reads: write the "
                              "model with them to OUT (a new file; MODEL is left as it is)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -114,6 +121,7 @@ def run(args) -> int:
 
     from handcoach.datasets import list_clips
     from handcoach.gestures import evaluate, load_model, save_model
+    from handcoach.gestures.pipeline import with_hold
     from handcoach.gestures.roi import MotionROI
 
     decoder = {name: getattr(args, name) for name in ("k", "release") if getattr(args, name) is not None}
@@ -121,11 +129,11 @@ def run(args) -> int:
         if v < 1:
             raise ValueError(f"--{name} must be a whole number of frames >= 1. Got {v} instead.")
     if args.save_model is not None:
-        if args.threshold is None and not decoder and not args.localiser_feedback and args.dark_threshold is None \
-                and args.smooth is None and not args.mirror_reads:
+        if args.threshold is None and not decoder and args.other_track_k is None and not args.localiser_feedback \
+                and args.dark_threshold is None and args.smooth is None and not args.mirror_reads:
             raise ValueError("--save-model writes the model with the settings evaluated; give --threshold T, "
-                             "--k K, --release R, --localiser-feedback, --dark-threshold T, --smooth A or "
-                             "--mirror-reads.")
+                             "--k K, --release R, --other-track-k K, --localiser-feedback, --dark-threshold T, "
+                             "--smooth A or --mirror-reads.")
         if args.save_model.resolve() == args.model.resolve():
             raise ValueError(f"--save-model {args.save_model}: is MODEL itself; give a new file, MODEL is kept.")
         if args.save_model.is_dir():
@@ -150,13 +158,36 @@ def run(args) -> int:
         model.info = {**model.info, "threshold_set": {"threshold": float(args.threshold), "was": own,
                                                       "by": "evaluate-gestures --threshold",
                                                       "evaluated_on": [str(f) for f in folders]}}
+    held = decoder.get("k", model.config.decoder.get("k", 3))
+    if args.other_track_k is not None:
+        if not model.config.per_track_holds:
+            raise ValueError(f"--other-track-k: {args.model} decodes the best track only (a model written before "
+                             f"one hold decoder per track); it has no other tracks to hold back.")
+        if model.config.decoder.get("steady", False):
+            raise ValueError(f"--other-track-k: {args.model} has a steady decoder (train-gestures --steady), "
+                             f"which holds after its own k frames on every track.")
+        if args.other_track_k < held:
+            raise ValueError(f"--other-track-k must be a whole number of frames >= the hold's k ({held}). "
+                             f"Got {args.other_track_k} instead.")
+        print(f"running with other tracks' holds after {args.other_track_k} frames while the last event's track "
+              f"is tracked (the model's: {model.config.other_track_k or 'k on every track'})")
     if decoder:
         was = {name: model.config.decoder.get(name, 3) for name in decoder}
         print("running with the hold decoder's " + ", ".join(f"{n} = {v} (the model's: {was[n]})"
                                                               for n, v in decoder.items()))
-        model.config = replace(model.config, decoder={**model.config.decoder, **decoder})
-        model.info = {**model.info, "decoder_set": {**decoder, "was": was, "by": "evaluate-gestures",
-                                                    "evaluated_on": [str(f) for f in folders]}}
+    if decoder or args.other_track_k is not None:
+        was = {name: model.config.decoder.get(name, 3) for name in decoder}
+        config = model.config if "k" not in decoder else with_hold(model.config, decoder["k"])
+        if args.other_track_k is not None:
+            was["other_track_k"] = model.config.other_track_k
+            config = replace(config, other_track_k=int(args.other_track_k))
+        elif config.other_track_k != model.config.other_track_k:
+            print(f"other tracks' holds after {config.other_track_k} frames (the model's {model.config.other_track_k} "
+                  f"scaled with k)")
+        model.config = replace(config, decoder={**config.decoder, **decoder})
+        model.info = {**model.info, "decoder_set": {
+            **decoder, **({"other_track_k": config.other_track_k} if args.other_track_k is not None else {}),
+            "was": was, "by": "evaluate-gestures", "evaluated_on": [str(f) for f in folders]}}
     if args.dark_threshold is not None:
         motion = {**model.config.motion, "dark_threshold": float(args.dark_threshold)}
         MotionROI(**motion)  # a bad value is named before any clip is read
@@ -181,6 +212,7 @@ def run(args) -> int:
         save_model(model, args.save_model)
         what = ([f"threshold {args.threshold:g}"] if args.threshold is not None else []) + \
             [f"{n} {v}" for n, v in decoder.items()] + \
+            ([f"other tracks' holds after {args.other_track_k} frames"] if args.other_track_k is not None else []) + \
             (["the localiser's boxes fed back"] if args.localiser_feedback else []) + \
             ([f"dark threshold {args.dark_threshold:g}"] if args.dark_threshold is not None else []) + \
             ([f"scores smoothed by {args.smooth:g}"] if args.smooth is not None else []) + \

@@ -171,7 +171,7 @@ def run(args) -> int:
     from handcoach.datasets import list_clips
     from handcoach.gestures import RecognizerConfig, TrainConfig, save_model, train_model
     from handcoach.gestures.model_io import model_name
-    from handcoach.gestures.pipeline import STEADY_DECODER
+    from handcoach.gestures.pipeline import STEADY_DECODER, with_hold
 
     if args.output.is_dir():
         raise ValueError(f"{args.output}: is a folder; -o takes the path of the model file to write.")
@@ -190,7 +190,7 @@ def run(args) -> int:
     if args.k is not None:
         if args.k < 1:
             raise ValueError(f"--k must be >= 1. Got {args.k} instead.")
-        recognizer = replace(recognizer, decoder={**recognizer.decoder, "k": args.k})
+        recognizer = with_hold(recognizer, args.k)
     if args.hog_cell < 0:
         raise ValueError(f"--hog-cell must be >= 0 (0: LBP only). Got {args.hog_cell} instead.")
     if not 0 <= args.ternary < 256:

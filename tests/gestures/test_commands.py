@@ -124,6 +124,35 @@ def test_evaluate_gestures_k_and_release_run_and_save_another_hold_decoder(synth
     assert not (tmp_path / "r2").exists()
 
 
+def test_evaluate_gestures_other_track_k_runs_and_saves_it_and_is_checked(synth_clips, synth_model, tmp_path,
+                                                                         capsys):
+    import dataclasses
+
+    from handcoach.gestures import load_model, save_model
+
+    model, before, out, printed = _evaluate_and_save(synth_model, synth_clips, tmp_path, capsys,
+                                                     "--other-track-k", "6")
+    assert "other tracks' holds after 6 frames" in printed and "(the model's: k on every track)" in printed
+    assert f"wrote {out} (the model with other tracks' holds after 6 frames)" in printed
+    held = load_model(out)
+    assert held.config.other_track_k == 6 and held.config.decoder == synth_model.config.decoder
+    assert held.info["decoder_set"]["other_track_k"] == 6 and held.info["decoder_set"]["was"] == {"other_track_k": None}
+    assert model.read_bytes() == before
+    report = str(tmp_path / "r2")
+    assert main(["evaluate-gestures", str(model), str(synth_clips), "--report", report,
+                 "--other-track-k", "3"]) == 2  # below the model's k = 4
+    assert "--other-track-k must be a whole number of frames >= the hold's k (4). Got 3" in capsys.readouterr().err
+    assert main(["evaluate-gestures", str(out), str(synth_clips), "--report", str(tmp_path / "r8"), "--k", "8",
+                 "--save-model", str(tmp_path / "k8"), "--quiet"]) == 0
+    assert "other tracks' holds after 12 frames (the model's 6 scaled with k)" in capsys.readouterr().out
+    assert load_model(tmp_path / "k8").config.other_track_k == 12
+    one = save_model(dataclasses.replace(synth_model, config=dataclasses.replace(
+        synth_model.config, per_track_holds=False)), tmp_path / "one")
+    assert main(["evaluate-gestures", str(one), str(synth_clips), "--report", report, "--other-track-k", "6"]) == 2
+    assert "decodes the best track only" in capsys.readouterr().err
+    assert not (tmp_path / "r2").exists()
+
+
 def test_evaluate_gestures_localiser_feedback_runs_and_saves_it_and_needs_a_localiser(synth_clips, synth_model,
                                                                                      tmp_path, capsys):
     import dataclasses

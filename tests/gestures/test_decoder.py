@@ -173,3 +173,41 @@ def test_track_holds_retime_every_track_and_the_tracks_to_come():
     assert holds.update(0.1, [(0, "reward", 1.0), (1, "none", 0.0)]) is not None  # track 0's run of 2
     assert holds.update(0.2, [(0, "reward", 1.0), (1, "positive", 1.0)]) is None
     assert holds.update(0.3, [(0, "reward", 1.0), (1, "positive", 1.0)]).gesture == "positive"  # a new track's k is 2
+
+
+def test_other_tracks_hold_later_while_the_last_events_track_is_tracked():
+    # the hand (track 0) holds reward; a mover (track 1) reads punishment from frame 3 on
+    frames = [[(0, "reward")]] * 3 + [[(0, "reward"), (1, "punishment")]] * 5
+    assert _feed_tracks(TrackHolds(k=2, other_k=4), frames) == [("reward", 1), ("punishment", 6)]
+    assert _feed_tracks(TrackHolds(k=2), frames) == [("reward", 1), ("punishment", 4)]
+
+
+def test_the_last_events_track_itself_and_every_track_once_it_is_gone_hold_after_k():
+    holds = TrackHolds(k=2, release=1, other_k=5)
+    frames = ([[(0, "reward"), (1, "none")]] * 2 + [[(0, "punishment"), (1, "none")]] * 2  # the hand switches
+              + [[(1, "positive")]] * 2)                                                   # track 0 gone
+    assert _feed_tracks(holds, frames) == [("reward", 1), ("punishment", 3), ("positive", 5)]
+
+
+def test_other_k_must_be_a_whole_number_of_frames_at_least_k_and_not_steady():
+    for bad in (1, 2.5, True, "6"):
+        with pytest.raises(ValueError, match="'other_k' parameter of TrackHolds must be None or a whole number "
+                                             "of frames >= k \\(2\\)"):
+            TrackHolds(k=2, other_k=bad)
+    with pytest.raises(ValueError, match="'other_k' parameter of TrackHolds needs steady=False"):
+        TrackHolds(k=2, other_k=4, steady=True)
+    with pytest.raises(ValueError, match="a steady decoder holds after its own k frames"):
+        HoldDecoder(k=2, steady=True).update(0.0, "reward", 1.0, k=4)
+
+
+def test_track_holds_retime_other_k_too():
+    holds = TrackHolds(k=8, other_k=12)
+    holds.retime(4, 2, 6)
+    assert (holds.k, holds.release, holds.other_k) == (4, 2, 6)
+    holds.retime(5, 3)  # None: kept
+    assert (holds.k, holds.other_k) == (5, 6)
+    for args in ((8, 3, 4), (8, 3)):  # below k, given or kept
+        with pytest.raises(ValueError, match="'other_k' parameter of TrackHolds must be None or a whole number "
+                                             r"of frames >= k \(8\)"):
+            holds.retime(*args)
+    assert (holds.k, holds.other_k) == (5, 6)  # a refused retime changes nothing

@@ -343,6 +343,28 @@ def test_a_bad_frame_rate_in_a_configuration_is_named():
         RecognizerConfig(fps=0)
 
 
+def test_other_track_k_reaches_the_decoder_is_retimed_with_k_and_is_checked(synth_model):
+    from dataclasses import replace
+
+    from handcoach.gestures.pipeline import retimed
+
+    config = replace(synth_model.config, decoder={"k": 8, "release": 3}, other_track_k=12)
+    assert config.fps == 30.0
+    assert GestureRecognizer(replace(synth_model, config=config)).decoder.other_k == 12
+    assert retimed(config, 15.0).other_track_k == 6 and retimed(config, 60.0).other_track_k == 24
+    assert retimed(replace(config, other_track_k=None), 15.0).other_track_k is None
+    frames, _, _ = synth.stream("positive", seed=3, n_hold=20)
+    rec = GestureRecognizer(replace(synth_model, config=config))
+    for i in range(0, 12, 2):
+        rec.process(frames[i], i / 30.0)  # a stream at 15 fps
+    assert (rec.decoder.k, rec.decoder.other_k) == (4, 6)
+    for bad, match in (({"other_track_k": 4}, "must be None or a whole number of frames >= k \\(8\\)"),
+                       ({"other_track_k": 12, "per_track_holds": False}, "needs per_track_holds=True"),
+                       ({"other_track_k": 12, "decoder": {"k": 6, "steady": True}}, "needs steady=False")):
+        with pytest.raises(ValueError, match="'other_track_k' field of RecognizerConfig " + match):
+            replace(config, **bad)
+
+
 def test_a_finder_retimed_keeps_its_stages_time_constants_and_comes_back(synth_model):
     finder = HandFinder(synth_model.config)
     alpha, missed = finder.motion.alpha, finder._max_missed
