@@ -38,7 +38,7 @@ reuses the clips and the model (--fresh renders and trains again).
 example:
   handcoach demo
   handcoach demo --out /tmp/demo --episodes 20
-  handcoach demo --gestures builtin:cnn400 --out /tmp/demo-cnn   # the built-in CNN reads the gestures
+  handcoach demo --gestures builtin:cnn600 --out /tmp/demo-cnn   # the built-in CNN reads the gestures
 """
 
 
@@ -58,11 +58,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-replay", action="store_true", help="skip step 5")
     parser.add_argument("--fresh", action="store_true", help="render and train again even if --out has them")
     parser.add_argument("--gestures", type=model_arg, default=None, metavar="MODEL",
-                        help="teach through this recogniser (a model file, or builtin:cnn400, the CNN that "
+                        help="teach through this recogniser (a model file, or builtin:cnn600, the CNN that "
                              "comes with handcoach) instead of rendering clips and training one (steps 2-3)")
 
 
 def run(args) -> int:
+    from handcoach.gestures.model_io import model_name
+
     if args.episodes < 1 or args.max_steps < 1 or args.clips < 2:
         raise ValueError("--episodes and --max-steps must be >= 1 and --clips >= 2.")
     out = args.out
@@ -85,7 +87,7 @@ def run(args) -> int:
         model_path = _clips_and_model(args, out, stage)
     else:
         model_path = args.gestures
-        print(f"\n[2-3/5] no clips rendered, no training: teaching through {model_path}")
+        print(f"\n[2-3/5] no clips rendered, no training: teaching through {model_name(model_path)}")
 
     stage(4, f"teaching cart-pole with COACH through the camera channel (subject {args.subject}, "
              f"{args.episodes} episodes of at most {args.max_steps} steps)")
@@ -109,7 +111,7 @@ def run(args) -> int:
           f"  session-keyboard/ (the comparison)")
     print("next:")
     print(f"  handcoach replay {session_dir}")
-    print(f"  handcoach teach --video {video} --gestures {model_path} --max-steps {args.max_steps} "
+    print(f"  handcoach teach --video {video} --gestures {model_name(model_path)} --max-steps {args.max_steps} "
           f"--seed {args.seed} --out NEW_DIR")
     print(f"  handcoach teach --keyboard --out NEW_DIR          (teach it yourself)")
     return 0 if replay_ok in (None, True) else 1

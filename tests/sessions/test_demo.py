@@ -26,7 +26,8 @@ def test_demo_with_the_builtin_model_renders_and_trains_nothing_and_replays_it(t
     assert main(["demo", "--out", str(out), "--gestures", "builtin:cnn200", "--episodes", "1", "--max-steps",
                  "30", "--compare-episodes", "0"]) == 0
     text = capsys.readouterr().out
-    assert "no clips rendered, no training: teaching through" in text and "cnn200.npz" in text
+    assert "no clips rendered, no training: teaching through builtin:cnn200" in text
+    assert "--gestures builtin:cnn200 --max-steps 30" in text  # the name, not this machine's install path
     assert "reproduced the session exactly" in text
     assert not (out / "clips").exists() and not (out / "model").exists()
     assert (out / "replay" / "episodes.csv").read_text() == (out / "session" / "episodes.csv").read_text()
