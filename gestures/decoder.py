@@ -287,7 +287,10 @@ class TrackHolds:
     86.9 % with 0.36 against 86.1 % with 0.54); on ``val`` 91.3 % / 1.27 against 90.5 % / 1.48;
     on two sets rendered for the check (20 clips) 87.6 % / 0.44 both ways. Most false alarms it
     removes came from a second track in an outdoor scene; 16 frames lost one or two more
-    segments on the check sets.
+    segments on the check sets. Through the camera channel it can cost what it saves: the demo's
+    8-clip SVMs (k = 4) with ``other_k`` = 8 read 22 of 36 positive poses (some last 6 frames) and
+    COACH never reached the cap (AP 155 against 500), so it is a model's setting, chosen and
+    taught with (`RecognizerConfig.other_track_k`: None unless set; builtin:cnn600 has 14).
 
     Parameters
     ----------
