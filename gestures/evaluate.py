@@ -554,7 +554,9 @@ def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) 
         "fps": frames / secs if secs > 0 else None,
         "frames": frames,
         "model": {"classifier": model.info.get("classifier", "svm"), "C": model.info.get("C"),
-                  "threshold": float(model.classifier.threshold)},
+                  "threshold": float(model.classifier.threshold), "decoder": dict(model.config.decoder),
+                  "smooth": float(model.config.smooth), "other_track_k": model.config.other_track_k,
+                  "fps": model.config.fps},
         "operating_points": operating_points(model, clips, runs),
         "hold_points": [p for k in HOLD_FRAMES if k != model.config.decoder.get("k", 3)
                         for p in operating_points(model, clips, runs, k=k)],
@@ -703,7 +705,8 @@ def _markdown(r) -> str:
               f"90th percentile {num(r['latency_p90_s'])} s",
               f"- frame-level accuracy {pct(r['frame_accuracy'])}; ROI IoU {num(r['roi_iou_mean'])}, "
               f"tracking IoU {num(r['track_iou_mean'])} over {r['iou_frames']} boxed frames",
-              f"- {num(r['fps'], '{:.0f}')} frames/s (whole pipeline, {r['frames']} frames)", "",
+              f"- {num(r['fps'], '{:.0f}')} frames/s (whole pipeline, {r['frames']} frames)",
+              *_settings_text(r.get("model")), "",
               "## Frame-level confusion (rows: truth, columns: recognised)", "",
               "| | " + " | ".join(r["confusion_labels"]) + " |",
               "|---" * (len(r["confusion_labels"]) + 1) + "|"]
@@ -771,6 +774,23 @@ _MISS_WORDS = {"roi": "no ROI candidate on the hand", "tracking": "no Kalman tra
                "classifier": "the hand's window not read as the gesture for k frames in a row",
                "decoder": "read, but no event of it matched (another gesture's came first, or its hold began before)",
                "unboxed": "no annotated boxes to tell"}
+
+
+def _settings_text(m) -> list:
+    """report.md's line of the decoder settings the run used (none for a report without them)."""
+    if not m or "decoder" not in m:
+        return []
+    d = m["decoder"]
+    parts = [f"'none' threshold {m['threshold']:g}", f"holds after k = {d.get('k', 3)} frames",
+             f"released after {d.get('release', 3)}"]
+    if d.get("steady"):
+        parts.append("steady")
+    if m.get("smooth"):
+        parts.append(f"scores smoothed by {m['smooth']:g}")
+    if m.get("other_track_k") is not None:
+        parts.append(f"other tracks after {m['other_track_k']} frames while the last event's is tracked")
+    rate = f" (frame counts at {m['fps']:g} frames/s)" if m.get("fps") else ""
+    return [f"- decoder: {', '.join(parts)}{rate}"]
 
 
 def _misses_short(kinds) -> str:

@@ -169,6 +169,21 @@ def test_evaluate_writes_every_report_file_with_the_metrics(synth_clips, synth_m
     assert stored["roi_iou_mean"] > 0.5 and stored["fps"] > 0
     assert "mean detection rate" in (out / "report.md").read_text()
     assert sum(stored["false_alarm_kinds"].values()) == stored["false_alarms"]
+    # the decoder settings the run used, so that a report says what it measured
+    assert stored["model"]["decoder"] == synth_model.config.decoder and stored["model"]["other_track_k"] is None
+    assert f"- decoder: 'none' threshold {float(synth_model.classifier.threshold):g}, holds after k = 4 frames, " \
+           "released after 3 (frame counts at 30 frames/s)" in (out / "report.md").read_text()
+
+
+def test_a_report_names_other_track_k_and_smoothing_when_the_model_has_them(synth_clips, synth_model, tmp_path):
+    import dataclasses
+
+    model = dataclasses.replace(synth_model, config=dataclasses.replace(synth_model.config, other_track_k=6,
+                                                                        smooth=0.5))
+    evaluate(model, list_clips(synth_clips)[:1], tmp_path / "r", progress=False, log=lambda *a: None)
+    text = (tmp_path / "r" / "report.md").read_text()
+    assert "scores smoothed by 0.5, other tracks after 6 frames while the last event's is tracked" in text
+    assert json.loads((tmp_path / "r" / "report.json").read_text())["model"]["other_track_k"] == 6
 
 
 def test_the_operating_point_at_the_models_threshold_is_the_run_itself(synth_clips, synth_model, tmp_path):
