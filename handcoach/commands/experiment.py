@@ -97,6 +97,7 @@ def _camera_spec(model: Path, design):
     """The ChannelSpec of the hand-gesture column, the model checked here rather than on a worker."""
     from handcoach.gestures import load_model
     from handcoach.gestures.camera_channel import gesture_credit_window
+    from handcoach.gestures.model_io import model_name
     from handcoach.learning.experiments import ChannelSpec
 
     if not model.is_file():
@@ -104,7 +105,7 @@ def _camera_spec(model: Path, design):
     loaded = load_model(model)  # a clear error now (not a model, corrupt) instead of one per session
     window = gesture_credit_window(loaded, 30.0)
     if design.camera_credit_s is not None and tuple(design.camera_credit_s) != window:
-        print(f"handcoach experiment: note: {model}'s decoder puts the gesture channel's credit "
+        print(f"handcoach experiment: note: {model_name(model)}'s decoder puts the gesture channel's credit "
               f"window at {window[0]:.1f}-{window[1]:.1f} s; the design credits "
               f"{design.camera_credit_s[0]:.1f}-{design.camera_credit_s[1]:.1f} s.")
     return ChannelSpec(_CAMERA_FACTORY, {"model": str(model.resolve())})
