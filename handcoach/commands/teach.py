@@ -157,6 +157,7 @@ def _watching_env_factory(holder: dict):
 def _run_frames(args, mode: str) -> int:
     from handcoach.gestures import load_model
     from handcoach.gestures.frames import CaptureFrames, FrameRecorder, VideoFrames
+    from handcoach.gestures.model_io import model_name
     from handcoach.learning.live import LiveClock
 
     model = load_model(args.gestures)
@@ -207,7 +208,7 @@ def _run_frames(args, mode: str) -> int:
         times = "" if recorder.times_file is None else f" and {recorder.times_file.name}"
         print(f"recorded {recorder.n} frames to {recorder.path}{times}; replay this session exactly with:")
         print(f"  handcoach teach --env {args.env} --learner {args.learner} --seed {args.seed} "
-              f"--video {recorder.path} --gestures {args.gestures} --out NEW_DIR"
+              f"--video {recorder.path} --gestures {model_name(args.gestures)} --out NEW_DIR"
               + ("" if args.max_steps is None else f" --max-steps {args.max_steps}")
               + ("" if args.fail_angle is None else f" --fail-angle {args.fail_angle:g}")
               + f" --after-end {config.after_end_s:g}"

@@ -60,6 +60,7 @@ def test_teach_video_replays_a_recorded_camera_session_exactly(tmp_path, teacher
     assert main(["teach", "--camera", str(short.path), "--save-video", str(rec), "--out", str(live)] + common) == 0
     text = capsys.readouterr().out
     assert "stopped delivering frames" in text and "replay this session exactly" in text
+    assert f"--video {rec} --gestures {gesture_model_path} --out NEW_DIR" in text  # a path stays a path
     assert rec.is_file() and (tmp_path / "rec.times.csv").is_file()
     assert len(_rows(live)) >= 2
     assert main(["teach", "--video", str(rec), "--out", str(again)] + common) == 0
