@@ -356,10 +356,11 @@ class TrackHolds:
         old = self._decoders
         new = {}
         started = []
-        observations = list(observations)
         focus = None  # the track of the last event, while it is reported (other_k)
-        if self.other_k is not None and any(tid == self._announced for tid, _, _ in observations):
-            focus = self._announced
+        if self.other_k is not None:
+            observations = list(observations)
+            if any(tid == self._announced for tid, _, _ in observations):
+                focus = self._announced
         for tid, label, score in observations:
             dec = old.get(tid)
             if dec is None:
@@ -378,13 +379,13 @@ class TrackHolds:
         return None
 
 
-def _check_other_k(other_k, k, steady) -> None:
-    """`TrackHolds`' ``other_k``: None, or a whole number of frames >= ``k``, not with ``steady``."""
+def _check_other_k(other_k, k, steady, what="'other_k' parameter of TrackHolds") -> None:
+    """`TrackHolds`' ``other_k`` (or ``what``): None, or a whole number of frames >= ``k``, not
+    with ``steady``."""
     if other_k is None:
         return
     if isinstance(other_k, bool) or not isinstance(other_k, int) or other_k < k:
-        raise ValueError(f"The 'other_k' parameter of TrackHolds must be None or a whole number of frames "
-                         f">= k ({k}). Got {other_k!r} instead.")
+        raise ValueError(f"The {what} must be None or a whole number of frames >= k ({k}). "
+                         f"Got {other_k!r} instead.")
     if steady:
-        raise ValueError("The 'other_k' parameter of TrackHolds needs steady=False (a steady decoder "
-                         "holds after its own k frames).")
+        raise ValueError(f"The {what} needs steady=False (a steady decoder holds after its own k frames).")

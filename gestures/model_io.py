@@ -152,8 +152,9 @@ def builtin_models() -> dict[str, Path]:
     ``cnn600``: ``cnn400``'s network fine-tuned on 600 clips (its 400 and 200 more), holding
     other tracks back while the hand's is tracked (``other_track_k``), the one to use.
     ``cnn400``: ``cnn200``'s network fine-tuned on 400 clips (its 200 and 200 more). ``cnn200``:
-    the CNN with its box localiser, trained on 200 of ``handcoach render-clips``' clips. How they were made, and what they detect on renders they were not
-    trained on: ``docs/gestures.md``, "The built-in models". Running them needs only numpy.
+    the CNN with its box localiser, trained on 200 of ``handcoach render-clips``' clips. How
+    they were made, and what they detect on renders they were not trained on:
+    ``docs/gestures.md``, "The built-in models". Running them needs only numpy.
     """
     return {p.stem: p for p in sorted(_BUILTIN_DIR.glob("*.npz"))}
 

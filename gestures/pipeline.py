@@ -176,11 +176,7 @@ class RecognizerConfig:
                 raise ValueError("The 'other_track_k' field of RecognizerConfig needs per_track_holds=True "
                                  "(one hold decoder per track).")
             held = HoldDecoder(**self.decoder)
-            try:
-                _check_other_k(self.other_track_k, held.k, held.steady)
-            except ValueError as exc:
-                raise ValueError(str(exc).replace("'other_k' parameter of TrackHolds",
-                                                  "'other_track_k' field of RecognizerConfig")) from None
+            _check_other_k(self.other_track_k, held.k, held.steady, "'other_track_k' field of RecognizerConfig")
         if self.skin is not None and not isinstance(self.skin, dict):
             raise ValueError(
                 f"The 'skin' field of RecognizerConfig must be a dict of SkinBox parameters or None. "

@@ -171,12 +171,11 @@ def run(args) -> int:
                              f"Got {args.other_track_k} instead.")
         print(f"running with other tracks' holds after {args.other_track_k} frames while the last event's track "
               f"is tracked (the model's: {model.config.other_track_k or 'k on every track'})")
-    if decoder:
-        was = {name: model.config.decoder.get(name, 3) for name in decoder}
-        print("running with the hold decoder's " + ", ".join(f"{n} = {v} (the model's: {was[n]})"
-                                                              for n, v in decoder.items()))
     if decoder or args.other_track_k is not None:
         was = {name: model.config.decoder.get(name, 3) for name in decoder}
+        if decoder:
+            print("running with the hold decoder's " + ", ".join(f"{n} = {v} (the model's: {was[n]})"
+                                                                  for n, v in decoder.items()))
         config = model.config if "k" not in decoder else with_hold(model.config, decoder["k"])
         if args.other_track_k is not None:
             was["other_track_k"] = model.config.other_track_k
