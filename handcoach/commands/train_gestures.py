@@ -399,6 +399,7 @@ def _localiser_for(args, clips) -> int:
     from handcoach.gestures import TrainConfig, load_model, save_model
     from handcoach.gestures.cnn import TORCH_MISSING
     from handcoach.gestures.localiser import CHANNELS as LOCALISER_CHANNELS, fit_localiser
+    from handcoach.gestures.model_io import model_name
 
     if args.localiser or args.box_choice or args.classifier != "svm" or args.threshold is not None:
         raise ValueError("--localiser-for trains a localiser only; --localiser, --box-choice, --classifier "
@@ -419,5 +420,5 @@ def _localiser_for(args, clips) -> int:
                                                    view=view, channels=channels),
                     info={**model.info, "localiser_clips": [str(c.path) for c in clips]})
     save_model(model, args.output)
-    print(f"wrote {args.output} ({args.localiser_for} with a localiser)")
+    print(f"wrote {args.output} ({model_name(args.localiser_for)} with a localiser)")
     return 0

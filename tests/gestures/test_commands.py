@@ -378,7 +378,7 @@ def test_localiser_for_adds_a_localiser_to_a_model_and_keeps_its_classifier(synt
     out = tmp_path / "with_loc"
     assert main(["train-gestures", str(synth_clips), "-o", str(out), "--quiet", "--localiser-for", str(base),
                  "--localiser-epochs", "2"]) == 0
-    assert "with a localiser" in capsys.readouterr().out
+    assert f"wrote {out} ({base} with a localiser)" in capsys.readouterr().out
     model = load_model(out)
     assert model.localiser is not None and model.localiser.info["epochs"] == 2
     assert model.localiser.channels == CHANNELS == (8, 16, 32)
