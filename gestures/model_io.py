@@ -44,7 +44,7 @@ MODEL_FORMAT = "handcoach-gesture-model"
 MODEL_VERSION = 1
 
 BUILTIN = "builtin:"
-"""The prefix that names a model which comes with handcoach: ``builtin:cnn600l``."""
+"""The prefix that names a model which comes with handcoach: ``builtin:cnn800l``."""
 
 _BUILTIN_DIR = Path(__file__).with_name("models")
 
@@ -149,8 +149,9 @@ def _jsonable(v):
 def builtin_models() -> dict[str, Path]:
     """The gesture models that come with handcoach: name -> file (``builtin:NAME`` names one).
 
-    ``cnn600l``: ``cnn600``'s network fine-tuned through a box localiser fitted on its 600 clips
-    (``cnn600``'s was fitted on 200), the one to use. ``cnn600``: ``cnn400``'s network fine-tuned
+    ``cnn800l``: ``cnn600l``'s network fine-tuned on 800 clips (its 600 and 200 more) through
+    the same localiser, the one to use. ``cnn600l``: ``cnn600``'s network fine-tuned through a
+    box localiser fitted on its 600 clips (``cnn600``'s was fitted on 200). ``cnn600``: ``cnn400``'s network fine-tuned
     on 600 clips (its 400 and 200 more), holding other tracks back while the hand's is tracked
     (``other_track_k``).
     ``cnn400``: ``cnn200``'s network fine-tuned on 400 clips (its 200 and 200 more). ``cnn200``:

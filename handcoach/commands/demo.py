@@ -38,7 +38,7 @@ reuses the clips and the model (--fresh renders and trains again).
 example:
   handcoach demo
   handcoach demo --out /tmp/demo --episodes 20
-  handcoach demo --gestures builtin:cnn600l --out /tmp/demo-cnn   # the built-in CNN reads the gestures
+  handcoach demo --gestures builtin:cnn800l --out /tmp/demo-cnn   # the built-in CNN reads the gestures
 """
 
 
@@ -58,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-replay", action="store_true", help="skip step 5")
     parser.add_argument("--fresh", action="store_true", help="render and train again even if --out has them")
     parser.add_argument("--gestures", type=model_arg, default=None, metavar="MODEL",
-                        help="teach through this recogniser (a model file, or builtin:cnn600l, the CNN that "
+                        help="teach through this recogniser (a model file, or builtin:cnn800l, the CNN that "
                              "comes with handcoach) instead of rendering clips and training one (steps 2-3)")
 
 

@@ -69,7 +69,7 @@ def retiming_lines(config, rates) -> list[str]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", type=model_arg, metavar="MODEL",
-                        help="model file from train-gestures, or builtin:cnn600l (the CNN that comes "
+                        help="model file from train-gestures, or builtin:cnn800l (the CNN that comes "
                              "with handcoach)")
     parser.add_argument("clips", type=Path, nargs="+", metavar="CLIPS",
                         help="one or more folders of annotated clips (several: one pooled report)")

@@ -61,7 +61,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "read back by the recogniser; needs --gestures)")
     parser.add_argument("--gestures", type=model_arg, metavar="MODEL",
                         help="gesture model for --channel camera (from `handcoach train-gestures`, or "
-                             "builtin:cnn600l)")
+                             "builtin:cnn800l)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -145,7 +145,7 @@ def run(args) -> int:
 
         model = config.source_params.get("gestures")
         if model is None:
-            raise ValueError("--channel camera needs --gestures MODEL (builtin:cnn600l comes with handcoach; "
+            raise ValueError("--channel camera needs --gestures MODEL (builtin:cnn800l comes with handcoach; "
                              "or train one with `handcoach train-gestures`).")
         studio = camera_studio(config, model)
         if args.resume is None:

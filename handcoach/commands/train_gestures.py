@@ -43,7 +43,7 @@ example:
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6  # one fit, no CV
   handcoach train-gestures big train -o model_cnn --classifier cnn --threshold 6 --work w --workers 2
       # cut on two cores; stopped, the same command goes on from the last epoch; w/windows kept
-  handcoach train-gestures my_clips -o model_mine --init-from builtin:cnn600l
+  handcoach train-gestures my_clips -o model_mine --init-from builtin:cnn800l
       # the built-in CNN fine-tuned on clips of your own (3 epochs; PyTorch to train)
   handcoach evaluate-gestures model other_clips --report report
 """
@@ -143,7 +143,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"3e-3; with --init-from {FINE_TUNE_LEARNING_RATE:g})")
     parser.add_argument("--init-from", type=model_arg, default=None, metavar="MODEL",
                         help="fine-tune: start the CNN from MODEL's trained network (a CNN model, e.g. "
-                             "builtin:cnn600l) and train it on CLIPS; the recogniser's settings, the "
+                             "builtin:cnn800l) and train it on CLIPS; the recogniser's settings, the "
                              "network's size, the localiser, the 'none' threshold and the hold decoder are "
                              f"MODEL's unless given (--k, --threshold, --localiser-from); --epochs default "
                              f"{FINE_TUNE_EPOCHS}")
@@ -360,7 +360,7 @@ def _fine_tuned(args):
     source = load_model(args.init_from)
     if not isinstance(source.classifier, WindowCNN):
         raise ValueError(f"--init-from: {args.init_from} is a {type(source.classifier).__name__} model; a "
-                         "fine-tuning starts from a CNN model (trained with --classifier cnn, or builtin:cnn600l).")
+                         "fine-tuning starts from a CNN model (trained with --classifier cnn, or builtin:cnn800l).")
     stages = {"--steady": args.steady, "--no-light-gain": args.no_light_gain,
               "--dark-threshold": args.dark_threshold is not None, "--mirror-reads": args.mirror_reads,
               "--hog-cell": bool(args.hog_cell), "--ternary": bool(args.ternary), "--box-choice": args.box_choice,

@@ -1,4 +1,4 @@
-"""The gesture models that come with handcoach (``builtin:cnn600l``, ``cnn600``, ``cnn400``, ``cnn200``): found by
+"""The gesture models that come with handcoach (``builtin:cnn800l``, ``cnn600l``, ``cnn600``, ``cnn400``, ``cnn200``): found by
 name, read by numpy alone, and recognisers of renders they were not trained on."""
 from pathlib import Path
 
@@ -10,7 +10,7 @@ from handcoach.gestures import BUILTIN, builtin_models, evaluate, load_model, mo
 from handcoach.gestures.cnn import WindowCNN
 
 
-@pytest.mark.parametrize("name", ["cnn600l", "cnn600", "cnn400", "cnn200"])
+@pytest.mark.parametrize("name", ["cnn800l", "cnn600l", "cnn600", "cnn400", "cnn200"])
 def test_a_builtin_model_is_a_file_of_the_package_and_loads_by_name(name, no_torch):
     assert name in builtin_models()
     path = model_file(BUILTIN + name)
@@ -78,11 +78,22 @@ def test_cnn600l_is_cnn600s_network_fine_tuned_through_a_new_localiser_with_its_
     assert any(not np.array_equal(big.classifier.weights_[k], v) for k, v in small.classifier.weights_.items())
 
 
-@pytest.mark.parametrize("name", ["cnn600l", "cnn600", "cnn400", "cnn200"])
+def test_cnn800l_is_cnn600ls_network_fine_tuned_on_200_more_clips_through_its_localiser():
+    big, small = load_model("builtin:cnn800l"), load_model("builtin:cnn600l")
+    assert big.config == small.config and big.classifier.threshold == small.classifier.threshold
+    assert big.info["fine_tuned_from"]["model"] == "builtin:cnn600l"
+    assert len(big.info["clips"]) == 800 and set(small.info["clips"]) < set(big.info["clips"])
+    assert big.info["made_by"][:len(small.info["made_by"])] == small.info["made_by"]
+    for k, v in small.localiser.weights.items():  # the windows it learnt on were cut through this one
+        np.testing.assert_array_equal(big.localiser.weights[k], v)
+    assert any(not np.array_equal(big.classifier.weights_[k], v) for k, v in small.classifier.weights_.items())
+
+
+@pytest.mark.parametrize("name", ["cnn800l", "cnn600l", "cnn600", "cnn400", "cnn200"])
 def test_a_builtin_model_detects_most_gestures_of_renders_it_was_not_trained_on(name, synthetic_clips, tmp_path):
     # The test clips are rendered from seeds of their own (tests/conftest.py), not those of the
-    # models' training clips; on 245 such held-out segments cnn600l detected 91.0 % with 0.36
-    # false alarms per minute, cnn600 89.8 % with 0.54, cnn400 88.6 % with 1.35 and cnn200 86.9 % with 1.71
+    # models' training clips; on 245 such held-out segments cnn800l detected 91.4 % with 0.45
+    # false alarms per minute, cnn600l 91.0 % with 0.36, cnn600 89.8 % with 0.54, cnn400 88.6 % with 1.35 and cnn200 86.9 % with 1.71
     # (docs/gestures.md, "The built-in models"). The floor here is far below that: it fails when the file, the format or the
     # pipeline stop fitting one another.
     report = evaluate(load_model(BUILTIN + name), synthetic_clips, tmp_path / "r", progress=False,
