@@ -151,9 +151,9 @@ def builtin_models() -> dict[str, Path]:
 
     ``cnn800l``: ``cnn600l``'s network fine-tuned on 800 clips (its 600 and 200 more) through
     the same localiser, the one to use. ``cnn600l``: ``cnn600``'s network fine-tuned through a
-    box localiser fitted on its 600 clips (``cnn600``'s was fitted on 200). ``cnn600``: ``cnn400``'s network fine-tuned
-    on 600 clips (its 400 and 200 more), holding other tracks back while the hand's is tracked
-    (``other_track_k``).
+    box localiser fitted on its 600 clips (``cnn600``'s was fitted on 200). ``cnn600``:
+    ``cnn400``'s network fine-tuned on 600 clips (its 400 and 200 more), holding other tracks
+    back while the hand's is tracked (``other_track_k``).
     ``cnn400``: ``cnn200``'s network fine-tuned on 400 clips (its 200 and 200 more). ``cnn200``:
     the CNN with its box localiser, trained on 200 of ``handcoach render-clips``' clips. How
     they were made, and what they detect on renders they were not trained on:
