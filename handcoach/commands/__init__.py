@@ -7,6 +7,10 @@ and ``run(args) -> int``. Commands wire the parts together and hold no learning 
 import argparse
 from pathlib import Path
 
+BUILTIN_MODEL = "builtin:cnn800l"
+"""The built-in gesture model the commands' help and messages name (`handcoach.gestures.builtin_models`;
+the module docstrings' examples name it too, which tests/cli/test_cli.py checks)."""
+
 
 def model_arg(text: str) -> Path:
     """The argparse type of a gesture model argument: a file path, or ``builtin:NAME`` for a model

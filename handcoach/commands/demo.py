@@ -14,7 +14,7 @@ import shutil
 import time
 from pathlib import Path
 
-from handcoach.commands import model_arg
+from handcoach.commands import BUILTIN_MODEL, model_arg
 
 NAME = "demo"
 HELP = "the whole chain end to end: render clips, train the recogniser, teach cart-pole by gestures"
@@ -58,7 +58,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-replay", action="store_true", help="skip step 5")
     parser.add_argument("--fresh", action="store_true", help="render and train again even if --out has them")
     parser.add_argument("--gestures", type=model_arg, default=None, metavar="MODEL",
-                        help="teach through this recogniser (a model file, or builtin:cnn800l, the CNN that "
+                        help=f"teach through this recogniser (a model file, or {BUILTIN_MODEL}, the CNN that "
                              "comes with handcoach) instead of rendering clips and training one (steps 2-3)")
 
 

@@ -5,7 +5,7 @@ import argparse
 import math
 from pathlib import Path
 
-from handcoach.commands import model_arg
+from handcoach.commands import BUILTIN_MODEL, model_arg
 
 NAME = "evaluate-gestures"
 HELP = "run a trained gesture recogniser on annotated clips: detection rate, false alarms, latency"
@@ -69,7 +69,7 @@ def retiming_lines(config, rates) -> list[str]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("model", type=model_arg, metavar="MODEL",
-                        help="model file from train-gestures, or builtin:cnn800l (the CNN that comes "
+                        help=f"model file from train-gestures, or {BUILTIN_MODEL} (the CNN that comes "
                              "with handcoach)")
     parser.add_argument("clips", type=Path, nargs="+", metavar="CLIPS",
                         help="one or more folders of annotated clips (several: one pooled report)")

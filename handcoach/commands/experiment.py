@@ -5,7 +5,7 @@ import argparse
 import os
 from pathlib import Path
 
-from handcoach.commands import model_arg
+from handcoach.commands import BUILTIN_MODEL, model_arg
 
 NAME = "experiment"
 HELP = "run the paper's Table 1 (and Figs. 3-4) with simulated subjects: resumable, parallel, or on Dask"
@@ -84,7 +84,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="Dask distributed scheduler address (tcp://host:8786); its workers must "
                              "see DIR at the same path and have handcoach installed")
     parser.add_argument("--gestures", type=model_arg, metavar="MODEL",
-                        help="gesture recogniser model (from `handcoach train-gestures`, or builtin:cnn800l) for the "
+                        help=f"gesture recogniser model (from `handcoach train-gestures`, or {BUILTIN_MODEL}) for the "
                              "cartpole-camera column; without it that column is left out")
     parser.add_argument("--keep-checkpoints", default=None, metavar="all|N",
                         help="keep the learner weights of every Nth episode and the last of each "
@@ -159,13 +159,13 @@ def run(args) -> int:
         columns = list(dict.fromkeys(args.columns))
         if "cartpole-camera" in columns and args.gestures is None:
             raise ValueError(
-                "The cartpole-camera column needs --gestures MODEL (builtin:cnn800l comes with handcoach; "
+                f"The cartpole-camera column needs --gestures MODEL ({BUILTIN_MODEL} comes with handcoach; "
                 "or render clips with `handcoach render-clips`, train with `handcoach train-gestures`).")
     else:
         columns = list(_COLUMNS if args.gestures is not None else _COLUMNS[:2])
         if args.gestures is None:
             print("handcoach experiment: the cartpole-camera column needs --gestures MODEL (e.g. "
-                  "builtin:cnn800l); running dribble and cartpole-keyboard.")
+                  f"{BUILTIN_MODEL}); running dribble and cartpole-keyboard.")
     channels = {"camera": _camera_spec(args.gestures, design)} if "cartpole-camera" in columns else {}
     try:
         result = run_table1(args.out, design, columns=columns, learners=args.learners,

@@ -5,7 +5,7 @@ import argparse
 import json
 from pathlib import Path
 
-from handcoach.commands import model_arg
+from handcoach.commands import BUILTIN_MODEL, model_arg
 
 NAME = "simulate"
 HELP = "teach cart-pole or dribbling with a simulated teacher (or run SARSA) into a session folder"
@@ -61,7 +61,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "read back by the recogniser; needs --gestures)")
     parser.add_argument("--gestures", type=model_arg, metavar="MODEL",
                         help="gesture model for --channel camera (from `handcoach train-gestures`, or "
-                             "builtin:cnn800l)")
+                             f"{BUILTIN_MODEL})")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -145,7 +145,7 @@ def run(args) -> int:
 
         model = config.source_params.get("gestures")
         if model is None:
-            raise ValueError("--channel camera needs --gestures MODEL (builtin:cnn800l comes with handcoach; "
+            raise ValueError(f"--channel camera needs --gestures MODEL ({BUILTIN_MODEL} comes with handcoach; "
                              "or train one with `handcoach train-gestures`).")
         studio = camera_studio(config, model)
         if args.resume is None:

@@ -6,7 +6,7 @@ import json
 import time
 from pathlib import Path
 
-from handcoach.commands import model_arg
+from handcoach.commands import BUILTIN_MODEL, model_arg
 
 NAME = "teach"
 HELP = "teach cart-pole or dribbling from a gesture video, a live camera or the keyboard"
@@ -49,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--env", choices=_ENVS, default="cartpole", help="the problem (default cartpole)")
     parser.add_argument("--learner", choices=_LEARNERS, default="coach", help="the learner (default coach)")
     parser.add_argument("--gestures", type=model_arg, metavar="MODEL",
-                        help="gesture model (from `handcoach train-gestures`, or builtin:cnn800l, the CNN that "
+                        help=f"gesture model (from `handcoach train-gestures`, or {BUILTIN_MODEL}, the CNN that "
                              "comes with handcoach); needed with --video/--camera")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="new session folder (absent or empty)")
     parser.add_argument("--loop", action="store_true", help="--video: go round again at its end")
@@ -96,7 +96,7 @@ def _learner_params(items) -> dict:
 def _check_args(args) -> str:
     mode = "video" if args.video is not None else "camera" if args.camera is not None else "keyboard"
     if mode in ("video", "camera") and args.gestures is None:
-        raise ValueError(f"--{mode} needs --gestures MODEL (builtin:cnn800l comes with handcoach; or train one "
+        raise ValueError(f"--{mode} needs --gestures MODEL ({BUILTIN_MODEL} comes with handcoach; or train one "
                          f"with `handcoach train-gestures`).")
     if mode == "keyboard" and args.gestures is not None:
         raise ValueError("--gestures applies to --video and --camera, not to --keyboard.")

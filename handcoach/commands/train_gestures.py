@@ -6,7 +6,7 @@ import math
 import shutil
 from pathlib import Path
 
-from handcoach.commands import model_arg
+from handcoach.commands import BUILTIN_MODEL, model_arg
 
 FINE_TUNE_EPOCHS = 3
 FINE_TUNE_LEARNING_RATE = 1e-3
@@ -143,7 +143,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"3e-3; with --init-from {FINE_TUNE_LEARNING_RATE:g})")
     parser.add_argument("--init-from", type=model_arg, default=None, metavar="MODEL",
                         help="fine-tune: start the CNN from MODEL's trained network (a CNN model, e.g. "
-                             "builtin:cnn800l) and train it on CLIPS; the recogniser's settings, the "
+                             f"{BUILTIN_MODEL}) and train it on CLIPS; the recogniser's settings, the "
                              "network's size, the localiser, the 'none' threshold and the hold decoder are "
                              f"MODEL's unless given (--k, --threshold, --localiser-from); --epochs default "
                              f"{FINE_TUNE_EPOCHS}")
@@ -360,7 +360,7 @@ def _fine_tuned(args):
     source = load_model(args.init_from)
     if not isinstance(source.classifier, WindowCNN):
         raise ValueError(f"--init-from: {args.init_from} is a {type(source.classifier).__name__} model; a "
-                         "fine-tuning starts from a CNN model (trained with --classifier cnn, or builtin:cnn800l).")
+                         f"fine-tuning starts from a CNN model (trained with --classifier cnn, or {BUILTIN_MODEL}).")
     stages = {"--steady": args.steady, "--no-light-gain": args.no_light_gain,
               "--dark-threshold": args.dark_threshold is not None, "--mirror-reads": args.mirror_reads,
               "--hog-cell": bool(args.hog_cell), "--ternary": bool(args.ternary), "--box-choice": args.box_choice,
