@@ -45,12 +45,15 @@ alarms), about the same.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
 
 import numpy as np
 
 from handcoach.gestures.cnn import forward, view_inputs, weight_shapes, window_inputs
 
-__all__ = ["BoxLocaliser", "box_targets", "apply_targets", "context_box", "fit_localiser", "CHANNELS", "VIEWS"]
+__all__ = ["BoxLocaliser", "box_targets", "apply_targets", "context_box", "collect_contexts", "fit_localiser",
+           "CHANNELS", "VIEWS"]
 
 N_TARGETS = 4
 
@@ -168,42 +171,23 @@ class BoxLocaliser:
         return out
 
 
-def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=print, steps: int = 2,
-                  view: str = "masked", channels=CHANNELS) -> BoxLocaliser:
-    """Train a `BoxLocaliser` on the clips with annotated boxes (``config``: a `TrainConfig`).
-
-    Its examples are, on every ``frame_step``-th frame of a segment with an annotated box, the
-    context windows of the tracker's boxes that overlap the hand box by IoU > 0.15 and of 4
-    boxes about the hand box (centre moved by up to 0.35 of its sides, sides scaled by up to
-    ``exp(+-0.5)``: about the spread of the tracker's boxes), each with `box_targets`. The
-    hand's colour model is taught as `train_model`'s cut teaches it. ``steps`` and ``view``:
-    the trained localiser's `BoxLocaliser.steps` and `BoxLocaliser.view`; ``channels``, the
-    filters of its three convolutions (`BoxLocaliser.channels`). Needs PyTorch.
-
-    Raises
-    ------
-    ValueError
-        If no clip has annotated boxes on its segments' frames, or ``view`` is not in `VIEWS`.
-    """
-    if view not in VIEWS:
-        raise ValueError(f"fit_localiser: view must be one of {VIEWS}. Got {view!r} instead.")
-    from handcoach.gestures.cnn import TORCH_MISSING
+def _contexts_of_clip(clip, config, localiser, progress=None) -> dict:
+    """The examples ``localiser`` (a `BoxLocaliser`, its settings only) learns on in one clip
+    (`collect_contexts`): ``{"windows", "boxes", "hands"}``."""
     from handcoach.gestures.pipeline import HandFinder
     from handcoach.gestures.roi import box_iou, boxes_about
-    from handcoach.gestures.train import boxed_frames
+    from handcoach.gestures.train import _clip_seed
 
-    try:
-        import torch
-    except ImportError:
-        raise ImportError(TORCH_MISSING.replace("--classifier cnn", "--localiser")) from None
-    from handcoach.gestures import _cnn_torch
-
-    side = config.recognizer.window_side
-    loc = BoxLocaliser(weights={}, channels=tuple(int(c) for c in channels), window_side=side, steps=steps, view=view)
-    rng = np.random.default_rng(config.seed + 11)
-    wins, boxes, hands = [], [], []
+    rng = np.random.default_rng(_clip_seed(clip, config.seed + 11))
+    ann = clip.annotation
+    gts = {b.frame: b.as_xywh() for b in ann.boxes}
     finder = HandFinder(config.recognizer)
-    for i, obs, gt in boxed_frames(clips, finder, progress, "localiser windows"):
+    wins, boxes, hands = [], [], []
+    for i, t, frame in clip.frames():
+        obs = finder(frame, t)
+        if progress is not None:
+            progress.update(1)
+        gt = gts.get(i) if ann.gesture_at(i) is not None else None
         if gt is None:
             continue
         near = [tb for _, tb, _ in obs.tracks if box_iou(tb, gt) > 0.15]
@@ -213,20 +197,88 @@ def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=pr
         if i % config.frame_step:
             continue
         for b in near + boxes_about(gt, 4, rng, 0.35, 0.5):
-            win = loc.context(finder, b)
+            win = localiser.context(finder, b)
             if win is not None:
-                wins.append(win)
+                wins.append(np.stack(win) if localiser.view == "grey" else win)
                 boxes.append(b)
                 hands.append(gt)
-    if not wins:
+    n = localiser.window_side
+    shape = (0, 2, n, n) if localiser.view == "grey" else (0, n, n)
+    return {"windows": np.stack(wins) if wins else np.zeros(shape, np.uint8),
+            "boxes": np.asarray(boxes, np.float64).reshape(-1, 4), "hands": np.asarray(hands, np.float64).reshape(-1, 4)}
+
+
+def collect_contexts(clips, config, localiser, progress: bool = False, workers: int = 1, cache=None):
+    """The examples a localiser with ``localiser``'s settings learns on (``config``: a
+    `TrainConfig`): on every ``frame_step``-th frame of a segment with an annotated box, the
+    context windows of the tracker's boxes that overlap the hand box by IoU > 0.15 and of 4
+    boxes about the hand box (centre moved by up to 0.35 of its sides, sides scaled by up to
+    ``exp(+-0.5)``: about the spread of the tracker's boxes). The hand's colour model is taught
+    as `train_model`'s cut teaches it.
+
+    Each clip is cut on its own (its random boxes seeded by ``config.seed``, its file name and
+    annotation): ``workers`` cut that many clips at once with the same examples as one, and
+    ``cache`` (a `train.ContextCache`) keeps each clip's as it is cut and reuses them.
+
+    Returns ``(windows, boxes, hands)``: the context windows (``(n, side, side)`` uint8, 0 =
+    background; with view "grey" ``(n, 2, side, side)``, the grey square and its moving mask),
+    and ``(n, 4)`` the boxes they are about and the annotated hand boxes."""
+    from tqdm.auto import tqdm
+
+    from handcoach.gestures.train import cut_each
+
+    boxed = [c for c in clips if c.annotation is not None and c.annotation.segments and c.annotation.boxes]
+    paths = [cache.path(c, config, localiser) for c in boxed] if cache is not None else None
+    with tqdm(total=sum(c.n_frames for c in boxed), desc="localiser windows", unit="frame", disable=not progress) as bar:
+        parts = cut_each(boxed, partial(_contexts_of_clip, config=config, localiser=localiser), bar, cache, paths,
+                         workers)
+    n = localiser.window_side
+    shape = (0, 2, n, n) if localiser.view == "grey" else (0, n, n)
+    windows = np.concatenate([p["windows"] for p in parts]) if parts else np.zeros(shape, np.uint8)
+    boxes = np.concatenate([p["boxes"] for p in parts]) if parts else np.zeros((0, 4))
+    hands = np.concatenate([p["hands"] for p in parts]) if parts else np.zeros((0, 4))
+    return windows, boxes, hands
+
+
+def fit_localiser(clips, config, progress: bool = False, epochs: int = 8, log=print, steps: int = 2,
+                  view: str = "masked", channels=CHANNELS, workers: int = 1, work=None) -> BoxLocaliser:
+    """Train a `BoxLocaliser` on the clips with annotated boxes (``config``: a `TrainConfig`),
+    on `collect_contexts`' examples, each with `box_targets`. ``steps`` and ``view``: the
+    trained localiser's `BoxLocaliser.steps` and `BoxLocaliser.view`; ``channels``, the filters
+    of its three convolutions (`BoxLocaliser.channels`); ``workers`` cut that many clips at
+    once, and a ``work`` folder keeps each clip's examples (in ``work/contexts``) for a run
+    stopped part way or another fit. Needs PyTorch.
+
+    Raises
+    ------
+    ValueError
+        If no clip has annotated boxes on its segments' frames, or ``view`` is not in `VIEWS`.
+    """
+    if view not in VIEWS:
+        raise ValueError(f"fit_localiser: view must be one of {VIEWS}. Got {view!r} instead.")
+    from handcoach.gestures.cnn import TORCH_MISSING
+    from handcoach.gestures.train import ContextCache
+
+    try:
+        import torch
+    except ImportError:
+        raise ImportError(TORCH_MISSING.replace("--classifier cnn", "--localiser")) from None
+    from handcoach.gestures import _cnn_torch
+
+    side = config.recognizer.window_side
+    loc = BoxLocaliser(weights={}, channels=tuple(int(c) for c in channels), window_side=side, steps=steps, view=view)
+    cache = ContextCache(Path(work) / "contexts", log=log) if work is not None else None
+    wins, boxes, hands = collect_contexts(clips, config, loc, progress=progress, workers=workers, cache=cache)
+    if not len(wins):
         raise ValueError("fit_localiser: no clip has annotated hand boxes on its segments' frames "
                          "(the localiser learns where the annotated box is).")
-    inputs = loc.inputs(wins)
+    inputs = view_inputs(wins[:, 0], wins[:, 1]) if view == "grey" else loc.inputs(wins)
+    del wins
     targets = box_targets(boxes, hands)
     weights, losses = _cnn_torch.train_regression(inputs, targets, tuple(loc.channels), int(loc.hidden),
                                                   epochs=epochs, seed=config.seed, progress=progress,
                                                   torch=torch)
     loc.weights = weights
-    loc.info = {"examples": int(len(wins)), "epochs": int(epochs), "losses": [float(v) for v in losses]}
-    log(f"localiser: {len(wins)} context windows ({view} view), {epochs} epochs, loss {losses[0]:.4f} -> {losses[-1]:.4f}")
+    loc.info = {"examples": int(len(inputs)), "epochs": int(epochs), "losses": [float(v) for v in losses]}
+    log(f"localiser: {len(inputs)} context windows ({view} view), {epochs} epochs, loss {losses[0]:.4f} -> {losses[-1]:.4f}")
     return loc

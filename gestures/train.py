@@ -28,6 +28,7 @@ import os
 import sys
 import zlib
 from dataclasses import asdict, dataclass, field, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -204,11 +205,32 @@ def _collect(clips, config, progress=None, cache=None, workers=1, localiser=None
     `WindowCache`) keeps and reuses each clip's windows, ``workers`` cut that many clips at
     once (the same windows as one). With a ``localiser`` (`BoxLocaliser`) every track's
     window is cut at the box it moves the track's to, as the recogniser cuts it."""
-    parts = [None] * len(clips)
     paths = [cache.path(clip, config, localiser) for clip in clips] if cache is not None else None
+    parts = cut_each(clips, partial(_collect_clip, config=config, localiser=localiser), progress, cache, paths, workers)
+    out = {k: [] for k in ("windows", "labels", "groups", "frames", "tracks")}
+    for ci, part in enumerate(parts):
+        if len(part["labels"]):
+            for k in ("windows", "labels", "frames", "tracks"):
+                out[k].append(part[k])
+            out["groups"].append(np.full(len(part["labels"]), ci))
+    if not out["labels"]:
+        return {"windows": np.zeros((0, 1, 1), np.uint8), "labels": np.zeros(0, "<U10"),
+                "groups": np.zeros(0, int), "frames": np.zeros(0, int), "tracks": np.zeros(0, int)}
+    return {k: np.concatenate(v) for k, v in out.items()}
+
+
+def cut_each(clips, cut, progress=None, cache=None, paths=None, workers=1) -> list:
+    """``cut(clip, progress=...)`` of every clip (a dict of arrays each), in the clips' order.
+
+    ``cache`` (a `WindowCache`) gives the clips whose entries at ``paths`` (one per clip) exist
+    and keeps each new one as soon as it is cut, so a run stopped part way goes on from there;
+    ``workers`` cut that many clips at once (``cut`` must then pickle: a module-level function
+    or a `functools.partial` of one), with the same arrays as one. ``progress`` (a tqdm bar or
+    None) counts the clips' frames."""
+    parts = [None] * len(clips)
     todo = []
     for ci, clip in enumerate(clips):
-        parts[ci] = cache.get(clip, config, paths[ci]) if cache is not None else None
+        parts[ci] = cache.get(clip, None, paths[ci]) if cache is not None else None
         if parts[ci] is None:
             todo.append(ci)
         elif progress is not None:
@@ -220,30 +242,21 @@ def _collect(clips, config, progress=None, cache=None, workers=1, localiser=None
     def done(ci, part):
         parts[ci] = part
         if cache is not None:
-            cache.put(clips[ci], config, part, paths[ci])
+            cache.put(clips[ci], None, part, paths[ci])
 
     if workers > 1 and len(todo) > 1:
         from joblib import Parallel, delayed
 
         jobs = Parallel(n_jobs=min(workers, len(todo)), return_as="generator")(
-            delayed(_collect_clip)(clips[ci], config, None, localiser) for ci in todo)
+            delayed(cut)(clips[ci], progress=None) for ci in todo)
         for ci, part in zip(todo, jobs):
             done(ci, part)
             if progress is not None:
                 progress.update(clips[ci].n_frames)
     else:
         for ci in todo:
-            done(ci, _collect_clip(clips[ci], config, progress, localiser))
-    out = {k: [] for k in ("windows", "labels", "groups", "frames", "tracks")}
-    for ci, part in enumerate(parts):
-        if len(part["labels"]):
-            for k in ("windows", "labels", "frames", "tracks"):
-                out[k].append(part[k])
-            out["groups"].append(np.full(len(part["labels"]), ci))
-    if not out["labels"]:
-        return {"windows": np.zeros((0, 1, 1), np.uint8), "labels": np.zeros(0, "<U10"),
-                "groups": np.zeros(0, int), "frames": np.zeros(0, int), "tracks": np.zeros(0, int)}
-    return {k: np.concatenate(v) for k, v in out.items()}
+            done(ci, cut(clips[ci], progress=progress))
+    return parts
 
 
 def _clip_seed(clip, seed):
@@ -329,6 +342,9 @@ class WindowCache:
     code that cuts (`HandFinder`'s stages): a changed clip, setting or stage is cut again.
     Entries are written atomically; one that cannot be read is cut again (said on ``log``)."""
 
+    ARRAYS = ("windows", "labels", "frames", "tracks")
+    """The arrays of an entry (`_collect_clip`'s)."""
+
     def __init__(self, folder, log=print):
         self.folder = Path(folder)
         self.log = log
@@ -388,19 +404,41 @@ class WindowCache:
             return None
         try:
             with np.load(path, allow_pickle=False) as z:
-                return {k: z[k] for k in ("windows", "labels", "frames", "tracks")}
+                return {k: z[k] for k in self.ARRAYS}
         except Exception as exc:  # noqa: BLE001 - a damaged entry is cut again, and said so
             self.log(f"{path}: unreadable cached windows ({type(exc).__name__}: {exc}); cutting {clip.path} again")
             return None
 
     def put(self, clip, config, part, path=None) -> None:
-        """Keep ``part`` (`_collect_clip`'s arrays) as ``clip``'s entry under ``config``."""
+        """Keep ``part`` (the `ARRAYS` of one clip) as ``clip``'s entry under ``config``."""
         path = self.path(clip, config) if path is None else path
         self.folder.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".tmp.npz")
         np.savez(tmp, **part)
         os.replace(tmp, path)
 
+
+
+class ContextCache(WindowCache):
+    """`WindowCache` for the examples a localiser learns on (`localiser.collect_contexts`: each
+    clip's context windows, their boxes and the annotated hand boxes): an entry is found by
+    the clip, the cut's settings and stages as a `WindowCache` entry is, and the localiser's
+    code and the context it cuts (its view, window side and growth)."""
+
+    ARRAYS = ("windows", "boxes", "hands")
+
+    def key(self, clip, config, localiser=None) -> str:
+        """The digest that names ``clip``'s entry under ``config`` for the `BoxLocaliser`
+        ``localiser`` being fitted (its weights play no part)."""
+        import inspect
+
+        from handcoach.gestures import localiser as localiser_module
+
+        h = hashlib.blake2b(digest_size=16)
+        h.update(super().key(clip, config).encode())
+        h.update(Path(inspect.getfile(localiser_module)).read_bytes())
+        h.update(json.dumps([localiser.grow, localiser.window_side, localiser.view]).encode())
+        return h.hexdigest()
 
 _CUT_FIELDS = ("recognizer", "frame_step", "edge_margin_s", "min_overlap", "random_none_per_clip", "jitter", "jitter_shift",
                "jitter_scale", "seed")
@@ -500,7 +538,7 @@ def train_model(clips, config: TrainConfig | None = None, progress: bool = True,
 
         localiser = fit_localiser(clips, config, progress=progress, epochs=config.localiser_epochs, log=log,
                                   steps=config.localiser_steps, view=config.localiser_view,
-                                  channels=config.localiser_channels)
+                                  channels=config.localiser_channels, workers=workers, work=work)
     total = sum(c.n_frames for c in clips)
     with tqdm(total=total, desc="windows", unit="frame", disable=not progress) as bar:
         collected = _collect(clips, config, progress=bar, cache=cache, workers=workers, localiser=localiser)

@@ -155,12 +155,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the recogniser reads every window as it is and mirrored, and averages the two "
                              "scores (a second classification per window); cross-validation reads so too")
     parser.add_argument("--work", type=Path, default=None, metavar="DIR",
-                        help="keep each clip's cut windows here (a later run on the same clips and "
-                             "settings does not cut them again) and, for a CNN, a checkpoint after every "
-                             "epoch (the same command goes on from a stopped run's last epoch). Default: "
-                             "MODEL.work beside the model, removed once the model is written")
+                        help="keep each clip's cut windows (and a localiser's context windows) here (a "
+                             "later run on the same clips and settings does not cut them again) and, for a "
+                             "CNN, a checkpoint after every epoch (the same command goes on from a stopped "
+                             "run's last epoch). Default: MODEL.work beside the model, removed once the "
+                             "model is written (--localiser-for: none)")
     parser.add_argument("--workers", type=int, default=1, metavar="N",
-                        help="clips cut at once, in N processes (the same windows as one; default 1)")
+                        help="clips cut at once, in N processes (the same windows as one, a "
+                             "localiser's too; default 1)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random 'none' and jittered windows and solvers")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
@@ -408,6 +410,10 @@ def _localiser_for(args, clips) -> int:
     steps = 2 if args.localiser_steps is None else args.localiser_steps
     if epochs < 1 or steps < 1:
         raise ValueError(f"--localiser-epochs and --localiser-steps must be >= 1. Got {epochs} and {steps}.")
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1. Got {args.workers} instead.")
+    if args.work is not None and args.work.exists() and not args.work.is_dir():
+        raise ValueError(f"{args.work}: is a file; --work takes a folder (of cut windows and checkpoints).")
     model = load_model(args.localiser_for)
     try:
         import torch  # noqa: F401  (fail before the windows are cut, not after)
@@ -417,7 +423,8 @@ def _localiser_for(args, clips) -> int:
     view = "masked" if args.localiser_view is None else args.localiser_view
     channels = LOCALISER_CHANNELS if args.localiser_channels is None else args.localiser_channels
     model = replace(model, localiser=fit_localiser(clips, config, progress=not args.quiet, epochs=epochs, steps=steps,
-                                                   view=view, channels=channels),
+                                                   view=view, channels=channels, workers=args.workers,
+                                                   work=args.work),
                     info={**model.info, "localiser_clips": [str(c.path) for c in clips]})
     save_model(model, args.output)
     print(f"wrote {args.output} ({model_name(args.localiser_for)} with a localiser)")

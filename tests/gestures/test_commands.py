@@ -386,6 +386,24 @@ def test_localiser_for_adds_a_localiser_to_a_model_and_keeps_its_classifier(synt
     assert load_model(base).localiser is None
 
 
+def test_localiser_for_cuts_on_several_workers_and_keeps_the_examples_in_the_work_folder(synth_clips, synth_model,
+                                                                                      tmp_path, capsys):
+    pytest.importorskip("torch")
+    from handcoach.gestures import save_model
+
+    base = save_model(synth_model, tmp_path / "base")
+    work = tmp_path / "w"
+    args = ["train-gestures", str(synth_clips), "--quiet", "--localiser-for", str(base), "--localiser-epochs", "1",
+            "--work", str(work), "--workers", "2"]
+    assert main(args + ["-o", str(tmp_path / "a")]) == 0
+    entries = sorted((work / "contexts").glob("*.npz"))
+    assert len(entries) >= 2
+    capsys.readouterr()
+    # the same fit again: no clip is cut again
+    assert main(args + ["-o", str(tmp_path / "b")]) == 0
+    assert f"the windows of {len(entries)} of {len(entries)} clips were cut before; cutting 0" in capsys.readouterr().out
+    assert sorted((work / "contexts").glob("*.npz")) == entries
+
 def test_localiser_channels_that_are_malformed_or_without_a_new_fit_are_refused(synth_clips, synth_model, tmp_path,
                                                                                capsys):
     from handcoach.gestures import save_model
@@ -427,6 +445,13 @@ def test_localiser_for_refuses_the_settings_of_a_whole_training_and_needs_pytorc
     assert main(["train-gestures", str(synth_clips), "-o", str(out), "--localiser-for", str(base),
                  "--classifier", "cnn"]) == 2
     assert "--localiser-for trains a localiser only" in capsys.readouterr().err
+    assert main(["train-gestures", str(synth_clips), "-o", str(out), "--localiser-for", str(base),
+                 "--workers", "0"]) == 2
+    assert "--workers must be >= 1. Got 0" in capsys.readouterr().err
+    (tmp_path / "file").write_text("x")
+    assert main(["train-gestures", str(synth_clips), "-o", str(out), "--localiser-for", str(base),
+                 "--work", str(tmp_path / "file")]) == 2
+    assert "file: is a file; --work takes a folder" in capsys.readouterr().err
     assert main(["train-gestures", str(synth_clips), "-o", str(out), "--localiser-for", str(base)]) == 2
     assert "--localiser-for needs PyTorch" in capsys.readouterr().err
     assert not out.exists()

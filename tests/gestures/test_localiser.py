@@ -297,3 +297,38 @@ def test_a_grey_localiser_reads_the_view_and_its_setting_is_saved(synth_clips, s
         fit_localiser(list_clips(synth_clips), TrainConfig(), view="colour")
     with pytest.raises(ValueError, match="localiser_view"):
         TrainConfig(localiser_view="colour")
+
+
+@pytest.mark.parametrize("view", ["masked", "grey"])
+def test_the_localisers_examples_are_the_same_cut_on_two_workers_and_read_back_from_the_work_folder(
+        synth_clips, tmp_path, view):
+    from handcoach.gestures.localiser import collect_contexts
+    from handcoach.gestures.train import ContextCache
+
+    clips = list_clips(synth_clips)
+    config = TrainConfig()
+    loc = BoxLocaliser(weights={}, view=view)
+    one = collect_contexts(clips, config, loc)
+    wins, boxes, hands = one
+    n = loc.window_side
+    assert wins.dtype == np.uint8 and wins.shape[1:] == ((2, n, n) if view == "grey" else (n, n))
+    assert len(wins) > 200 and boxes.shape == hands.shape == (len(wins), 4)
+    # every example is about its clip's annotated hand box
+    assert np.median([box_iou(b, h) for b, h in zip(boxes, hands)]) > 0.3
+    logs = []
+    cache = ContextCache(tmp_path / "contexts", log=logs.append)
+    two = collect_contexts(clips, config, loc, workers=2, cache=cache)
+    for a, b in zip(one, two):
+        np.testing.assert_array_equal(a, b)
+    boxed = [c for c in clips if c.annotation is not None and c.annotation.boxes]
+    assert 1 < len(boxed) < len(clips)  # a clip without boxes teaches the localiser nothing
+    assert len(list((tmp_path / "contexts").glob("*.npz"))) == len(boxed)
+    again = collect_contexts(clips, config, loc, cache=cache)
+    for a, b in zip(one, again):
+        np.testing.assert_array_equal(a, b)
+    assert any(f"the windows of {len(boxed)} of {len(boxed)} clips were cut before" in m for m in logs)
+    # another view, window side or seed is another entry; the localiser's weights are not part of it
+    other = BoxLocaliser(weights={}, view="grey" if view == "masked" else "masked")
+    assert cache.key(clips[0], config, loc) != cache.key(clips[0], config, other)
+    assert cache.key(clips[0], config, loc) != cache.key(clips[0], dataclasses.replace(config, seed=1), loc)
+    assert cache.key(clips[0], config, loc) == cache.key(clips[0], config, _constant_localiser([0, 0, 0, 0], view=view))
