@@ -5,7 +5,9 @@ one-pass version of the same arithmetic in the same run.
 done in one pass (the baseline: numpy's whole-array temporaries of the mask, the products and
 the stacked result) a training of 400 rendered clips (330,071 windows) peaked at 20 GB. Ours
 (`cnn.window_inputs`) fills one preallocated array `cnn.INPUT_CHUNK` windows at a time. The
-two give the same array, bit for bit (checked here too).
+two give the same array, bit for bit (checked here too). The same for a grey-view localiser's
+context windows (`cnn.view_inputs`: the grey squares and their moving masks), whose one-pass
+version took a localiser fit on 800 clips (411,183 windows) to 22.4 GB at the peak.
 
 `--fit` measures a whole `WindowCNN.fit` instead (one epoch; needs PyTorch): the peak resident
 memory of a process that fits the network on the windows as `train_model` now hands them over
@@ -30,7 +32,7 @@ import tracemalloc
 
 import numpy as np
 
-from handcoach.gestures.cnn import window_inputs
+from handcoach.gestures.cnn import view_inputs, window_inputs
 
 
 def one_pass(X, window_shape):
@@ -44,12 +46,20 @@ def one_pass(X, window_shape):
     return np.stack([(x - mu) / sd * m, m], axis=1)
 
 
-def measure(fn, X):
+def one_pass_view(greys, masks):
+    """The baseline of `cnn.view_inputs`: its arithmetic over the whole array at once."""
+    x = np.asarray(greys, dtype=np.float32)
+    mu = x.mean(axis=(1, 2), keepdims=True)
+    sd = x.std(axis=(1, 2), keepdims=True) + 5.0
+    return np.stack([(x - mu) / sd, (np.asarray(masks) >= 128).astype(np.float32)], axis=1)
+
+
+def measure(fn, *args):
     """``(result, peak bytes allocated beyond the input, seconds)``."""
     tracemalloc.start()
     tracemalloc.reset_peak()
     t = time.perf_counter()
-    out = fn(X, (48, 48))
+    out = fn(*args)
     seconds = time.perf_counter() - t
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
@@ -115,12 +125,24 @@ def main():
     X = _windows(args.windows)[0].astype(np.float32)
     output_gb = args.windows * 2 * 48 * 48 * 4 / 1e9
     print(f"{args.windows} windows of 48 x 48 (input {X.nbytes / 1e9:.2f} GB, output {output_gb:.2f} GB)")
-    base, base_peak, base_s = measure(one_pass, X)
-    ours, ours_peak, ours_s = measure(window_inputs, X)
+    base, base_peak, base_s = measure(one_pass, X, (48, 48))
+    ours, ours_peak, ours_s = measure(window_inputs, X, (48, 48))
     if not np.array_equal(base, ours):
         raise SystemExit("window_inputs differs from the one-pass baseline")
     print(f"one pass (baseline): peak {base_peak / 1e9:.2f} GB beyond the input, {base_s:.2f} s")
     print(f"window_inputs:       peak {ours_peak / 1e9:.2f} GB beyond the input, {ours_s:.2f} s "
+          f"({base_peak / ours_peak:.1f}x less)")
+    del X, base, ours
+    # a grey-view localiser's context windows: grey squares and their moving masks, uint8
+    rng = np.random.default_rng(1)
+    W = rng.integers(0, 256, (args.windows, 2, 48, 48), dtype=np.uint8)
+    print(f"{args.windows} grey-view context windows (input {W.nbytes / 1e9:.2f} GB, output {output_gb:.2f} GB)")
+    base, base_peak, base_s = measure(one_pass_view, W[:, 0], W[:, 1])
+    ours, ours_peak, ours_s = measure(view_inputs, W[:, 0], W[:, 1])
+    if not np.array_equal(base, ours):
+        raise SystemExit("view_inputs differs from the one-pass baseline")
+    print(f"one pass (baseline): peak {base_peak / 1e9:.2f} GB beyond the input, {base_s:.2f} s")
+    print(f"view_inputs:         peak {ours_peak / 1e9:.2f} GB beyond the input, {ours_s:.2f} s "
           f"({base_peak / ours_peak:.1f}x less)")
 
 

@@ -70,10 +70,11 @@ def _window_shape(n_features, window_shape):
 
 
 INPUT_CHUNK = 8192
-"""`window_inputs` standardises this many windows at a time into its one output array, so a
-training's windows need no float temporaries of their size: `benchmarks/bench_cnn_memory.py`,
-100,000 windows, 2.1 GB at the peak beyond the input against 3.7 GB in one pass (and 10 times
-faster). A training of 400 clips (330,071 windows) peaked at 20.0 GB before and 10.7 GB with
+"""`window_inputs` and `view_inputs` standardise this many windows at a time into their one
+output array, so a training's windows need no float temporaries of their size:
+`benchmarks/bench_cnn_memory.py`, 100,000 windows, 2.1 GB at the peak beyond the input against
+3.7 GB in one pass (and 10 times faster); 2.1 GB against 4.6 GB for a grey-view localiser's.
+A training of 400 clips (330,071 windows) peaked at 20.0 GB before and 10.7 GB with
 it (`/usr/bin/time -v`, issue 5's closing note)."""
 
 
@@ -113,10 +114,15 @@ def view_inputs(greys, masks) -> np.ndarray:
     """Unblanked squares (`HandFinder.view`: grey levels and moving masks, ``(n, h, w)`` uint8)
     -> network input ``(n, 2, h, w)`` float32: grey standardised over the whole square, and
     the mask (1 = moving)."""
-    x = np.asarray(greys, dtype=np.float32)
-    mu = x.mean(axis=(1, 2), keepdims=True)
-    sd = x.std(axis=(1, 2), keepdims=True) + 5.0
-    return np.stack([(x - mu) / sd, (np.asarray(masks) >= 128).astype(np.float32)], axis=1)
+    G, M = np.asarray(greys), np.asarray(masks)
+    out = np.empty((len(G), 2, *G.shape[1:]), np.float32)
+    for i in range(0, len(G), INPUT_CHUNK):  # a localiser's training set: no whole float32 copies
+        x = G[i:i + INPUT_CHUNK].astype(np.float32)
+        mu = x.mean(axis=(1, 2), keepdims=True)
+        sd = x.std(axis=(1, 2), keepdims=True) + 5.0
+        out[i:i + INPUT_CHUNK, 0] = (x - mu) / sd
+        out[i:i + INPUT_CHUNK, 1] = M[i:i + INPUT_CHUNK] >= 128
+    return out
 
 
 def _conv(x, w, b):

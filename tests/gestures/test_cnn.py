@@ -89,6 +89,23 @@ def test_window_inputs_are_the_same_for_each_window_whatever_the_chunking(monkey
     assert whole.dtype == np.float32 and whole.shape == (10, 2, 8, 8)
 
 
+
+def test_view_inputs_standardise_each_square_whole_and_are_the_same_whatever_the_chunking(monkeypatch):
+    from handcoach.gestures import cnn
+
+    rng = np.random.default_rng(7)
+    greys = rng.integers(0, 256, (10, 8, 8)).astype(np.uint8)
+    masks = np.where(rng.random((10, 8, 8)) < 0.4, 255, 0).astype(np.uint8)
+    whole = cnn.view_inputs(greys, masks)
+    assert whole.dtype == np.float32 and whole.shape == (10, 2, 8, 8)
+    g = greys.astype(np.float64)
+    expect = (g - g.mean(axis=(1, 2), keepdims=True)) / (g.std(axis=(1, 2), keepdims=True) + 5.0)
+    np.testing.assert_allclose(whole[:, 0], expect, rtol=1e-5, atol=1e-5)
+    np.testing.assert_array_equal(whole[:, 1], masks >= 128)
+    monkeypatch.setattr(cnn, "INPUT_CHUNK", 3)  # 10 squares in 4 chunks, the last one short
+    np.testing.assert_array_equal(cnn.view_inputs(greys, masks), whole)
+    np.testing.assert_array_equal(cnn.view_inputs(list(greys[:1]), list(masks[:1])), whole[:1])
+
 def test_scores_are_each_gesture_logit_minus_the_none_logit_and_predict_thresholds_them():
     clf = _random_cnn(threshold=0.5)
     X = np.random.default_rng(2).integers(0, 256, (20, 256)).astype(np.float32)
