@@ -507,8 +507,11 @@ def by_groups(clips, field: str) -> dict:
 def evaluate(model, clips, report_dir, progress: bool = True, log=print, by=()) -> dict:
     """Run the whole pipeline on every clip and write the report.
 
-    Writes ``events.csv`` (clip,frame,t,gesture,score), ``misses.csv`` (clip,start,end,gesture,kind:
-    every missed segment and `miss_kind`'s stage), ``report.json``, ``report.md`` and
+    Writes ``events.csv`` (clip,frame,t,gesture,score), ``misses.csv``
+    (clip,start,end,gesture,kind,box_iou,at_annotated: every missed segment, `miss_kind`'s stage,
+    the mean over its boxed frames of the best IoU of a box read with the annotated one, and
+    whether the classifier at the annotated boxes found it: "found" or "missed"; both empty
+    without boxes), ``report.json``, ``report.md`` and
     ``confusion.png`` into ``report_dir`` (created). Files are written to a temporary folder
     first and moved in only when all are complete. Returns the report dict.
 
@@ -665,13 +668,19 @@ def _write_report(report_dir: Path, clips, runs, report):
                     w.writerow([name, i, f"{ev.t:.4f}", ev.gesture, f"{ev.score:.4f}"])
         with open(tmp / "misses.csv", "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["clip", "start", "end", "gesture", "kind"])
+            w.writerow(["clip", "start", "end", "gesture", "kind", "box_iou", "at_annotated"])
             for name, clip, run in zip(clip_names(clips), clips, runs):
                 segs = clip.annotation.segments if clip.annotation else ()
                 lats, _ = match_segments(segs, [ev for _, ev in run["events"]], clip.fps)
-                for seg, lat in zip(segs, lats):
+                boxed = run.get("boxed_events")
+                found = (match_segments(segs, [ev for _, ev in boxed], clip.fps)[0] if boxed is not None
+                         else [None] * len(segs))
+                for seg, lat, at_box in zip(segs, lats, found):
                     if lat is None:
-                        w.writerow([name, seg.start, seg.end, seg.gesture, miss_kind(seg, run["stages"], run["k"])])
+                        iou = [r[3] for r in run["stages"] if seg.start <= r[0] < seg.end]
+                        w.writerow([name, seg.start, seg.end, seg.gesture, miss_kind(seg, run["stages"], run["k"]),
+                                    f"{np.mean(iou):.2f}" if iou else "",
+                                    "" if boxed is None else ("found" if at_box is not None else "missed")])
         with open(tmp / "report.json", "w") as fh:
             json.dump(report, fh, indent=2)
         (tmp / "report.md").write_text(_markdown(report))

@@ -13,7 +13,9 @@ DESCRIPTION = """\
 Run the whole pipeline (ROI, tracking, LBP, SVMs, hold decoder) on every clip of CLIPS (one or
 more folders: several give one report over all their clips, e.g. held-out sets pooled) and
 write DIR/events.csv (clip,frame,t,gesture,score: one row per hold start), DIR/misses.csv
-(clip,start,end,gesture,kind: every missed segment and the stage that lost it), DIR/report.json,
+(clip,start,end,gesture,kind,box_iou,at_annotated: every missed segment, the stage that lost it,
+how well the boxes read overlapped the hand, and whether the classifier found it at the
+annotated boxes), DIR/report.json,
 DIR/report.md and DIR/confusion.png: mean and per-gesture detection rate (a segment's window
 runs 0.2 s before to 0.3 s after it), false alarms per minute (clips without segments count)
 and where they fall (while another gesture is held, early or late for their own, between

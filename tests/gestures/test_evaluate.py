@@ -136,6 +136,9 @@ def test_the_misses_of_a_run_add_up_and_are_told_by_the_boxes(synth_clips, synth
     rows = list(csv.DictReader(open(tmp_path / "r" / "misses.csv")))
     assert len(rows) == 20 and {r["kind"] for r in rows} <= set(kinds)
     assert sum(r["kind"] == "classifier" for r in rows) == kinds["classifier"]
+    # read nowhere as a gesture, at the annotated boxes neither; the boxes read were on the hand
+    assert {r["at_annotated"] for r in rows} == {"missed"}
+    assert all(0.3 <= float(r["box_iou"]) <= 1 for r in rows if r["kind"] == "classifier")
 
     def far(boxes, size):  # annotated boxes in the corner away from the hand: no stage is near them
         w, h = size
@@ -145,6 +148,7 @@ def test_the_misses_of_a_run_add_up_and_are_told_by_the_boxes(synth_clips, synth
     clips = list_clips(_with_boxes(synth_clips, tmp_path / "far", far))
     report = evaluate(strict, clips, tmp_path / "r2", progress=False, log=lambda *a: None)
     assert report["miss_kinds"]["roi"] == 20
+    assert all(float(r["box_iou"]) < 0.3 for r in csv.DictReader(open(tmp_path / "r2" / "misses.csv")))
 
     own = evaluate(synth_model, list_clips(synth_clips), tmp_path / "r3", progress=False, log=lambda *a: None)
     missed = round(sum((1 - r) * own["segments_per_gesture"][g] for g, r in own["detection_rate"].items()
